@@ -1,33 +1,39 @@
-"""Time integrators and the static solver behind one interface (:class:`base.Integrator`)."""
+"""Time integrators and the static solver behind one interface (:class:`base.Integrator`).
+
+:data:`METHODS` registers every scene ``integrator.method`` with the module and class that
+implement it (imported on first use).
+"""
+
+from importlib import import_module
 
 from .base import IntegrationError, Integrator, RunStats
+
+METHODS = {
+    "static": ("static", "StaticSolver"),
+    "kinematic": ("kinematic", "Kinematic"),
+    "tlismni_hht": ("tlismni_hht", "TLISMNIHHT"),
+    "tlismni_adams": ("tlismni_adams", "TLISMNIAdams"),
+    "explicit_adams": ("explicit_adams", "ExplicitAdams"),
+    "ts_alpha": ("ts_alpha", "TSAlpha"),
+}
+"""Scene method name -> (module in this package, class)."""
 
 
 def integrator_class(method: str):
     """The integrator class registered for a scene's ``integrator.method``."""
-    if method == "static":
-        from .static import StaticSolver
-        return StaticSolver
-    if method == "kinematic":
-        from .kinematic import Kinematic
-        return Kinematic
-    if method == "tlismni_hht":
-        from .tlismni_hht import TLISMNIHHT
-        return TLISMNIHHT
-    if method == "tlismni_adams":
-        from .tlismni_adams import TLISMNIAdams
-        return TLISMNIAdams
-    if method == "explicit_adams":
-        from .explicit_adams import ExplicitAdams
-        return ExplicitAdams
-    if method == "ts_alpha":
-        from .ts_alpha import TSAlpha
-        return TSAlpha
-    raise ValueError(f"unknown integrator method {method!r}")
+    try:
+        module, name = METHODS[method]
+    except KeyError:
+        raise ValueError(f"unknown integrator method {method!r} (one of "
+                         f"{', '.join(METHODS)})") from None
+    return getattr(import_module(f".{module}", __name__), name)
 
 
-def make_integrator(model, settings: dict, prefix: str = "ancf_") -> Integrator:
-    return integrator_class(settings["method"])(model, settings, prefix)
+def make_integrator(model, settings, prefix: str = "ancf_") -> Integrator:
+    """The integrator of ``settings['method']`` (a table or typed settings) for ``model``."""
+    method = settings.method if hasattr(settings, "method") else settings["method"]
+    return integrator_class(method)(model, settings, prefix)
 
 
-__all__ = ["IntegrationError", "Integrator", "RunStats", "integrator_class", "make_integrator"]
+__all__ = ["IntegrationError", "Integrator", "RunStats", "METHODS", "integrator_class",
+           "make_integrator"]

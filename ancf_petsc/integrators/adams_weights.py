@@ -11,6 +11,12 @@ corrector of order k. The weights are exact for any step sequence (the Lagrange 
 evaluated in product form at ⌈k/2⌉ + 1 Gauss–Legendre points, exact for its degree k − 1).
 With constant steps they are the textbook coefficients, e.g. AB3 h(23, −16, 5)/12 and
 AM3 h(5, 8, −1)/12.
+
+The weights depend only on the ratios of the step sizes (invariant under a shift of time and
+proportional to h for fixed ratios), so :func:`bashforth` and :func:`moulton` keep the
+weights of a unit step in a small cache keyed by the node offsets (t_j − t_n)/h rounded to
+13 digits: a run whose step ratios repeat (constant steps) computes them once; the rounding
+changes a weight by at most ~1e-13 relative.
 """
 
 from __future__ import annotations
@@ -42,16 +48,32 @@ def adams_weights(nodes, t0: float, h: float) -> np.ndarray:
     return L @ (0.5 * h * wq)
 
 
+@lru_cache(maxsize=4096)
+def _unit_bashforth(ratios: tuple) -> np.ndarray:
+    return adams_weights(np.asarray(ratios), 0.0, 1.0)
+
+
+@lru_cache(maxsize=4096)
+def _unit_moulton(ratios: tuple) -> np.ndarray:
+    return adams_weights(np.append(np.asarray(ratios), 1.0), 0.0, 1.0)
+
+
+def _ratios(times, count: int, h: float) -> tuple:
+    """The last ``count`` nodes relative to times[-1], in units of h (oldest first)."""
+    tn = float(times[-1])
+    return tuple(round((float(t) - tn) / h, 13) for t in list(times)[len(times) - count:]) \
+        if count else ()
+
+
 def bashforth(times, h: float, order: int) -> np.ndarray:
     """Adams–Bashforth weights of ``order`` for the last ``order`` entries of ``times``
     (oldest first; the step starts at times[-1]). Weights in the same order."""
-    nodes = np.asarray(times[-order:], dtype=float)
-    return adams_weights(nodes, nodes[-1], h)
+    h = float(h)
+    return h * _unit_bashforth(_ratios(times, order, h))
 
 
 def moulton(times, h: float, order: int) -> np.ndarray:
     """Adams–Moulton weights of ``order``: nodes times[-(order−1):] and t_new = times[-1] + h
     (oldest first, t_new last)."""
-    t0 = float(times[-1])
-    nodes = np.append(np.asarray(times[len(times) - (order - 1):], dtype=float), t0 + h)
-    return adams_weights(nodes, t0, h)
+    h = float(h)
+    return h * _unit_moulton(_ratios(times, order - 1, h))

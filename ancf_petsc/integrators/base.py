@@ -1,9 +1,11 @@
 """The one small interface every integrator implements, and its run statistics.
 
 An integrator is constructed from a :class:`~ancf_petsc.model.Model` and the scene's
-``[integrator]`` table and offers :meth:`Integrator.run`, which calls ``observer(t, x, v)``
-(v is None for the static solver) at t = 0 and after every accepted step and returns
-:class:`RunStats`: static, kinematic, tlismni_adams, tlismni_hht, explicit_adams, ts_alpha.
+``[integrator]`` table (validated into typed settings, :mod:`.settings`) and offers
+:meth:`Integrator.run`, which calls ``observer(t, x, v)`` (v is None for the static solver)
+at t = 0 and after every accepted step on every rank, and returns :class:`RunStats`.
+An exception raised by the observer (e.g. a request to stop) ends the run and propagates
+unchanged. The methods are registered in :data:`ancf_petsc.integrators.METHODS`.
 """
 
 from __future__ import annotations
@@ -12,14 +14,15 @@ import time
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
+from .collectives import Collectives
+from .settings import method_settings
 
 
 class IntegrationError(RuntimeError):
     """A failed integration, naming the time, the step size and the reason."""
 
     def __init__(self, method: str, t: float, dt: float, reason: str):
-        self.t, self.dt, self.reason = t, dt, reason
+        self.method, self.t, self.dt, self.reason = method, t, dt, reason
         super().__init__(f"{method}: integration failed at t = {t:.6g} s with step {dt:.3g} s: {reason}")
 
 
@@ -45,49 +48,59 @@ class RunStats:
     the number of stiff components (TLISMNI/Adams)."""
     step_size_min: float = 0.0         # smallest / largest accepted step (from the observer)
     step_size_max: float = 0.0
+    factorizations: int = 0            # sparse/dense matrix factorizations (all solvers)
 
     def summary(self) -> dict:
         return asdict(self)
 
 
+class _StepSizes:
+    """Observer wrapper: smallest and largest positive step between observed times."""
+
+    def __init__(self, user):
+        self.user = user
+        self.t_last = None
+        self.h_min, self.h_max = float("inf"), 0.0
+
+    def __call__(self, t, x, v=None):
+        if self.t_last is not None and t > self.t_last:
+            h = t - self.t_last
+            self.h_min, self.h_max = min(self.h_min, h), max(self.h_max, h)
+        self.t_last = t
+        self.user(t, x, v)
+
+
 class Integrator(ABC):
-    """Base class: holds the model, the settings and the PETSc options prefix."""
+    """Base class: the model, the typed settings, the PETSc options prefix, the collectives."""
 
     method = "base"
 
-    def __init__(self, model, settings: dict, prefix: str = "ancf_"):
+    def __init__(self, model, settings, prefix: str = "ancf_"):
         self.model = model
-        self.settings = settings
+        self.settings = method_settings(settings)
+        if self.settings.method != self.method:
+            raise ValueError(f"{type(self).__name__} got settings for {self.settings.method!r}")
         self.prefix = prefix
         self.comm = model.comm
+        self.coll = Collectives(model.comm)
+        self.parameters = self.settings.as_dict()
 
     def run(self, observer=None) -> RunStats:
         """Integrate; the wall time excludes the one-time JIT compilation (model.warm_up)."""
         self.model.warm_up()
         t0 = time.perf_counter()
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
-        user = observer or (lambda t, x, v=None: None)
-        steps = []
-
-        def observe(t, x, v=None):
-            steps.append(t)
-            user(t, x, v)
-
-        self._run(observe, stats)
-        h = np.diff(np.asarray(steps, dtype=float))
-        h = h[h > 0.0]
-        if h.size:
-            stats.step_size_min, stats.step_size_max = float(h.min()), float(h.max())
-        stats.force_evaluations = self.model.residual_calls
-        stats.jacobian_evaluations = self.model.jacobian_calls
-        stats.wall_time_s = self.comm.tompi4py().allreduce(time.perf_counter() - t0, op=_max())
+        observe = _StepSizes(observer or (lambda t, x, v=None: None))
+        try:
+            self._run(observe, stats)
+        finally:
+            if observe.h_max > 0.0:
+                stats.step_size_min, stats.step_size_max = observe.h_min, observe.h_max
+            stats.force_evaluations = self.model.residual_calls
+            stats.jacobian_evaluations = self.model.jacobian_calls
+            stats.wall_time_s = self.coll.max(time.perf_counter() - t0)
         return stats
 
     @abstractmethod
     def _run(self, observer, stats: RunStats):
         """Integrate from t = 0 to t_end, filling ``stats``."""
-
-
-def _max():
-    from mpi4py import MPI
-    return MPI.MAX

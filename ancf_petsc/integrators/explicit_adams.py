@@ -27,8 +27,9 @@ the tolerance ``tol``; the (up to three) norms of a step's error estimates are r
 one collective call (one more for the order-(k + 1) estimate after constant steps), and every
 decision follows from these global values, so all ranks take the same steps.
 
-Run control: ``dt`` is the first step, ``dt_max`` caps the step (default t_end), the last
-step is clipped to end exactly at t_end; a rejected step is retried with a smaller one
+Run control (the shared :class:`~.step_control.StepController`, free mode): ``dt`` is the
+first step, ``dt_max`` caps the step (default t_end), a step ending within 0.1 % of t_end
+(or beyond) ends exactly there; a rejected step is retried with the smaller one DE chose
 (counted in ``steps_rejected``). The run fails with :class:`~.base.IntegrationError`
 (naming t, the step and the reason) on an inner-loop failure, a non-finite state or
 derivative, a proposed step below ``dt_min`` or exhausting ``max_steps`` (accepted plus
@@ -54,62 +55,66 @@ from petsc4py import PETSc
 
 from .base import IntegrationError, Integrator, RunStats
 from .de_adams import DEAdams, DEAdamsError
-from .petsc_solvers import scoped_options
+from .settings import Settings, method_settings
 from .state_space import TLISMNIStateSpace
+from .step_control import StepController
 
 
 class _NonFinite(RuntimeError):
     pass
 
 
-def explicit_adams_parameters(s: dict) -> dict:
-    """The settings used (schema defaults where a key is absent)."""
-    t_end = float(s["t_end"])
-    dt_max = s.get("dt_max")
-    return {"tol": float(s.get("tol", 1e-6)), "max_order": int(s.get("max_order", 12)),
-            "dt": float(s["dt"]), "dt_max": t_end if dt_max is None else float(dt_max),
-            "dt_min": float(s.get("dt_min", 1e-14)),
-            "max_steps": int(s.get("max_steps", 10_000_000)),
-            "cond_max": float(s.get("cond_max", 5.0)), "t_end": t_end,
-            "newton_rtol": float(s.get("newton_rtol", 1e-10)),
-            "newton_max_it": int(s.get("newton_max_it", 25))}
+def explicit_adams_parameters(table) -> "Settings":
+    """The typed settings of an explicit_adams ``[integrator]`` table (schema defaults where
+    a key is absent)."""
+    return method_settings(table)
 
 
 class ExplicitAdams(Integrator):
     method = "explicit_adams"
 
+    def __init__(self, model, settings, prefix: str = "ancf_"):
+        super().__init__(model, settings, prefix)
+        self.parameters.update(dt_max=self.settings.dt_max or self.settings.t_end)
+
     def _run(self, observer, stats: RunStats):
         from .tlismni_core import TLISMNIError
 
-        P = self.parameters = explicit_adams_parameters(self.settings)
-        with scoped_options(self.prefix, self.settings.get("petsc_options", {})):
-            ss = TLISMNIStateSpace(self.model, P, self.prefix, cond_max=P["cond_max"])
+        s, P = self.settings, self.parameters
+        ctrl = StepController(self.method, s.t_end, s.dt, grid=False, max_steps=s.max_steps,
+                              dt_min=s.dt_min, dt_max=P["dt_max"])
+        ss = TLISMNIStateSpace(self.model, s, self.prefix, cond_max=s.cond_max)
         self.state_space = ss
-        t, h = 0.0, P["dt"]
+        solver = None
         try:
             y, f = self._evaluate(ss, 0.0, ss.initial())
             ss.observe(observer, 0.0, y)
-            solver = DEAdams(y.size, P["tol"], self._norm, P["max_order"], h_max=P["dt_max"])
-            solver.start(0.0, y, f, P["dt"])
+            solver = DEAdams(y.size, s.tol, self._norm, s.max_order)
+            solver.start(0.0, y, f, s.dt)
             stats.stiffness_history.append([0.0, 0, 0])
-            while solver.t < P["t_end"]:
-                t, h = solver.t, min(solver.h, P["dt_max"])
-                self._check_budget(solver, t, h)
-                res = solver.step(lambda tt, yy: self._evaluate(ss, tt, yy), t_stop=P["t_end"])
+            while not ctrl.done:
+                _, h = ctrl.trial(solver.h)
+                ctrl.check_step(h, f"order {solver.k}, {solver.n_rejected} rejected steps")
+                solver.h = h                       # DE attempts exactly the controller's step
+                res = solver.step(lambda tt, yy: self._evaluate(ss, tt, yy))
                 if not res.accepted:
+                    ctrl.reject(f"local error {res.error:.3e} > tol = {s.tol:g}",
+                                res.h_next / h)
                     continue
-                ss.observe(observer, res.t, solver.y)
+                ctrl.accept(res.h_next)
+                solver.t = ctrl.t                  # exactly t_end at the end
+                ss.observe(observer, ctrl.t, solver.y)
                 self._record_stiffness(stats, res)
         except TLISMNIError as exc:
-            raise IntegrationError(self.method, t, h, f"inner loop: {exc}") from None
+            raise IntegrationError(self.method, ctrl.t, ctrl.h, f"inner loop: {exc}") from None
         except (_NonFinite, DEAdamsError) as exc:
-            raise IntegrationError(self.method, t, h, str(exc)) from None
+            raise IntegrationError(self.method, ctrl.t, ctrl.h, str(exc)) from None
         finally:
+            stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
             ss.fill_stats(stats)
             ss.destroy()
-        stats.steps_accepted, stats.steps_rejected = solver.n_accepted, solver.n_rejected
         stats.outer_iterations = solver.n_corrections
-        stats.t_final = solver.t
+        stats.t_final = ctrl.t
         self.max_order_used = solver.max_order_used
 
     # ------------------------------------------------------------------ pieces
@@ -122,20 +127,10 @@ class ExplicitAdams(Integrator):
 
     def _norm(self, rows, y):
         """Paper §7 norms of the rows of ``rows`` over the independent entries, weights
-        max(1, |y_i|); one collective reduction for all rows."""
-        ss = self.state_space
-        mask = ss.independent_mask()
+        max(1, |y_i|); reproducible collective reductions (every rank, any rank count)."""
+        mask = self.state_space.independent_mask()
         w = rows[:, mask] / np.maximum(1.0, np.abs(y[mask]))
-        return np.sqrt(np.asarray(ss.allsum(np.einsum("ij,ij->i", w, w)), dtype=float))
-
-    def _check_budget(self, solver, t, h):
-        P = self.parameters
-        if h < P["dt_min"]:
-            raise IntegrationError(self.method, t, h, f"step below dt_min = {P['dt_min']:g} "
-                                   f"(order {solver.k}, {solver.n_rejected} rejected steps)")
-        if solver.n_accepted + solver.n_rejected >= P["max_steps"]:
-            raise IntegrationError(self.method, t, h,
-                                   f"max_steps = {P['max_steps']} attempted steps exhausted")
+        return self.coll.norms2(w)
 
     def _record_stiffness(self, stats, res):
         stats.stiff_steps += int(res.stiff)

@@ -8,33 +8,34 @@ consistent at position and velocity level and q̈ at acceleration level. Integra
 act on every free coordinate (so the dependent entries are good Newton starts, and a change of
 partition needs no history transfer); errors are measured on the **independent** entries.
 
-Norms are collective: every rank calls them with its owned entries.
+Norms are collective and reproducible (:mod:`.collectives`): every rank calls them with its
+owned entries and gets the same value on any number of ranks.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from mpi4py import MPI
 
+from .collectives import Collectives
 from .tlismni_core import TLISMNICore
 
 
 class TLISMNIStateSpace:
     """f(y, t) through the TLISMNI inner loop of ``model`` (all ranks construct it)."""
 
-    def __init__(self, model, settings: dict, prefix: str, cond_max: float | None = None):
+    def __init__(self, model, settings, prefix: str, cond_max: float | None = None):
         self.model = model
-        self.comm = model.comm.tompi4py()
-        self.core = TLISMNICore(model, model.constraints, tol=settings["newton_rtol"],
-                                max_iter=settings["newton_max_it"],
-                                cond_max=float(settings.get("cond_max", 1e6)
-                                               if cond_max is None else cond_max),
+        self.coll = Collectives(model.comm)
+        self.core = TLISMNICore(model, model.constraints, tol=settings.newton_rtol,
+                                max_iter=settings.newton_max_it,
+                                cond_max=float(settings.cond_max if cond_max is None else cond_max),
                                 prefix=prefix + "tlismni_")
         self._q, self._v = model.create_vec(), model.create_vec()
         self.n = self._q.getLocalSize()
         self.lo = self._q.getOwnershipRange()[0]
         self.state = None
         self.evaluations = 0
+        self._mask_key = None
 
     # ----------------------------------------------------------------- evaluation
     def evaluate(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -45,8 +46,7 @@ class TLISMNIStateSpace:
         self._v.setArray(y[n:])
         st = self.core.consistent_state(t, self._q, self._v)
         self.evaluations += 1
-        if self.state is not None:
-            _destroy(self.state)
+        self.core.release(self.state)
         self.state = st
         q = st.q.getArray(readonly=True)
         v = st.qdot.getArray(readonly=True)
@@ -69,12 +69,18 @@ class TLISMNIStateSpace:
 
     # ----------------------------------------------------------------- independent entries
     def independent_mask(self) -> np.ndarray:
-        """Boolean mask of the independent entries of this rank's part of y (current partition)."""
-        ind = self.core.independent
-        ind = ind[(ind >= self.lo) & (ind < self.lo + self.n)] - self.lo
-        m = np.zeros(self.n, dtype=bool)
-        m[ind] = True
-        return np.concatenate([m, m])
+        """Boolean mask of the independent entries of this rank's part of y (current
+        partition; kept between repartitions)."""
+        key = (self.core.repartitions, id(self.core.independent))
+        if key != self._mask_key:
+            ind = self.core.independent
+            ind = ind[(ind >= self.lo) & (ind < self.lo + self.n)] - self.lo
+            m = np.zeros(self.n, dtype=bool)
+            m[ind] = True
+            self._mask = np.concatenate([m, m])
+            self._mask.setflags(write=False)
+            self._mask_key = key
+        return self._mask
 
     @property
     def n_independent(self) -> int:
@@ -84,34 +90,27 @@ class TLISMNIStateSpace:
     # ----------------------------------------------------------------- collective reductions
     def weighted_norm(self, dy: np.ndarray, y: np.ndarray, mask: np.ndarray) -> float:
         """Paper §7: sqrt(Σ_i [(Δy)_i / (Y)_i]²), (Y)_i = max(1, |y_i|), over the masked entries."""
-        w = dy[mask] / np.maximum(1.0, np.abs(y[mask]))
-        return float(np.sqrt(self.comm.allreduce(float(np.dot(w, w)), op=MPI.SUM)))
+        return self.coll.norm2(dy[mask] / np.maximum(1.0, np.abs(y[mask])))
 
     def all_finite(self, *arrays) -> bool:
-        ok = all(bool(np.all(np.isfinite(a))) for a in arrays)
-        return bool(self.comm.allreduce(ok, op=MPI.LAND))
+        return self.coll.all_finite(*arrays)
 
     def allsum(self, x):
-        return self.comm.allreduce(x, op=MPI.SUM)
+        return self.coll.count(x) if isinstance(x, (int, np.integer)) else self.coll.sum(np.atleast_1d(x))
 
     def allmax(self, x):
-        return self.comm.allreduce(x, op=MPI.MAX)
+        return self.coll.max(x)
 
     # ----------------------------------------------------------------- bookkeeping
     def fill_stats(self, stats):
         stats.inner_loop_calls = self.core.calls
         stats.newton_iterations = self.core.newton_iterations
         stats.repartitions = self.core.repartitions
+        stats.factorizations = self.core.factorizations
 
     def destroy(self):
-        if self.state is not None:
-            _destroy(self.state)
-            self.state = None
+        self.core.release(self.state)
+        self.state = None
         self._q.destroy()
         self._v.destroy()
         self.core.destroy()
-
-
-def _destroy(st):
-    for o in (st.q, st.qdot, st.qddot, st.lam):
-        o.destroy()

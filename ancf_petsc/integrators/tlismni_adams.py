@@ -37,7 +37,8 @@ at t_end. ``fixed_step``: h = dt throughout, nothing rejected, a failure is an e
 the error: h ← h · max(0.2, min(0.9, r)). Rejected because the outer loop did not converge,
 the inner loop failed or a value is not finite: h ← h/2. Below ``dt_min`` or beyond
 ``max_steps`` attempts the run fails with :class:`~.base.IntegrationError` (time, step,
-reason).
+reason). The step bookkeeping (landing on t_end, dt_max, dt_min, max_steps) is the shared
+:class:`~.step_control.StepController` (free mode; grid mode for ``fixed_step``).
 """
 
 from __future__ import annotations
@@ -48,8 +49,8 @@ import numpy as np
 
 from .adams_weights import bashforth, moulton
 from .base import IntegrationError, Integrator, RunStats
-from .petsc_solvers import scoped_options
 from .state_space import TLISMNIStateSpace
+from .step_control import StepController
 from .stiffness import StiffnessDetector
 
 ORDER = 3
@@ -70,97 +71,70 @@ class _Rejected(Exception):
 class TLISMNIAdams(Integrator):
     method = "tlismni_adams"
 
-    def _settings(self):
+    def __init__(self, model, settings, prefix: str = "ancf_"):
+        super().__init__(model, settings, prefix)
         s = self.settings
-        tol = float(s.get("tol", 1e-6))
-        p = {"order": ORDER, "tol": tol, "n_it": int(s.get("n_it", 5)),
-             "outer_tol": float(s.get("outer_tol") or tol / 10.0),
-             "stiffness_detection": bool(s.get("stiffness_detection", True)),
-             "fixed_step": bool(s.get("fixed_step", False)),
-             "error_components": s.get("error_components", "state"),
-             "convergence_test": s.get("convergence_test", "all"),
-             "eta": float(s.get("eta", 10.0)), "stiff_steps": int(s.get("stiff_steps", 50)),
-             "stiff_repeats": int(s.get("stiff_repeats", 3)),
-             "s_guard": float(s.get("s_guard", 1e-6)),
-             "dt_max": float(s.get("dt_max") or s["t_end"]), "dt_min": float(s.get("dt_min", 1e-14)),
-             "max_steps": int(s.get("max_steps", 10_000_000)),
-             "cond_max": float(s.get("cond_max", 5.0)), "dt": float(s["dt"]),
-             "newton_rtol": s["newton_rtol"], "newton_max_it": s["newton_max_it"]}
-        return p
+        self.parameters.update(order=ORDER, outer_tol=s.outer_tol or s.tol / 10.0,
+                               dt_max=s.dt_max or s.t_end)
 
     def _run(self, observer, stats: RunStats):
         from .tlismni_core import TLISMNIError
 
-        P = self.parameters = self._settings()
-        with scoped_options(self.prefix, self.settings.get("petsc_options", {})):
-            ss = TLISMNIStateSpace(self.model, self.settings, self.prefix, P["cond_max"])
+        s, P = self.settings, self.parameters
+        ss = TLISMNIStateSpace(self.model, s, self.prefix, s.cond_max)
         self.state_space = ss
         n = ss.n
-        det = StiffnessDetector(2 * n, n, P["eta"], P["stiff_steps"], P["s_guard"],
-                                P["stiff_repeats"],
-                                allmax=ss.allmax, allany=lambda b: bool(ss.allmax(int(b))))
+        det = StiffnessDetector(2 * n, n, s.eta, s.stiff_steps, s.s_guard, s.stiff_repeats,
+                                allmax=ss.allmax, allany=self.coll.any)
         self.detector = det
         log = {"t": [], "h": [], "error": [], "outer": [], "flag": [], "stiff": []}
         self.step_log = log
-        t, t_end, h = 0.0, float(self.settings["t_end"]), P["dt"]
+        ctrl = StepController(self.method, s.t_end, s.dt, grid=s.fixed_step,
+                              max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
+        t = 0.0
         try:
             y, f = ss.evaluate(0.0, ss.initial())
             ss.observe(observer, 0.0, y)
             times, derivs = deque([0.0], maxlen=ORDER), deque([f], maxlen=ORDER)
             stats.stiffness_history.append([0.0, 0, 0])
             stiff = np.zeros(2 * n, dtype=bool)
-            attempts, h_cap = 0, np.inf
-            while t < t_end * (1.0 - 1e-14):
-                h = min(h, P["dt_max"])
-                last = t + h >= t_end * (1.0 - 1e-12) or t_end - (t + h) < 1e-3 * h
-                h_try = t_end - t if last else h
-                attempts += 1
-                if attempts > P["max_steps"]:
-                    raise IntegrationError(self.method, t, h_try,
-                                           f"step budget max_steps = {P['max_steps']} exhausted")
-                conv_mask = ss.independent_mask()
-                if P["error_components"] == "coordinates":
+            h_cap = np.inf
+            while not ctrl.done:
+                t = ctrl.t
+                t_new, h_try = ctrl.trial()
+                conv_mask = ss.independent_mask().copy()
+                if s.error_components == "coordinates":
                     conv_mask[n:] = False
                 mask = conv_mask & ~stiff
-                if P["convergence_test"] == "non_stiff":
+                if s.convergence_test == "non_stiff":
                     conv_mask = mask
                 try:
                     y_new, f_new, err, outer, p = self._attempt(ss, times, derivs, y, t, h_try,
                                                                  mask, conv_mask, stats)
-                except _Rejected as rej:
-                    if P["fixed_step"]:
-                        raise IntegrationError(self.method, t, h_try, rej.reason) from None
-                    stats.steps_rejected += 1
-                    h = h_try * rej.factor
-                    h_cap = min(h_cap, CAP_FACTOR * h_try)   # the outer loop's limit
-                    self._check_step(t, h, rej.reason)
+                except (_Rejected, TLISMNIError) as rej:
+                    reason = rej.reason if isinstance(rej, _Rejected) else f"inner loop: {rej}"
+                    if s.fixed_step:
+                        raise IntegrationError(self.method, t, h_try, reason) from None
+                    if isinstance(rej, _Rejected):
+                        h_cap = min(h_cap, CAP_FACTOR * h_try)   # the outer loop's limit
+                    ctrl.reject(reason, 0.5)
                     continue
-                except TLISMNIError as exc:
-                    if P["fixed_step"]:
-                        raise IntegrationError(self.method, t, h_try, f"inner loop: {exc}") from None
-                    stats.steps_rejected += 1
-                    h = h_try * 0.5
-                    self._check_step(t, h, f"inner loop: {exc}")
-                    continue
-                r = 0.9 * (P["tol"] / max(err, 1e-300)) ** (1.0 / (p + 1))
-                if err > P["tol"] and not P["fixed_step"]:
-                    stats.steps_rejected += 1
-                    h = h_try * max(0.2, min(0.9, r))
-                    self._check_step(t, h, f"error |e| = {err:.3e} > tol = {P['tol']:g}")
+                r = 0.9 * (s.tol / max(err, 1e-300)) ** (1.0 / (p + 1))
+                if err > s.tol and not s.fixed_step:
+                    ctrl.reject(f"error |e| = {err:.3e} > tol = {s.tol:g}", max(0.2, min(0.9, r)))
                     continue
                 # accepted
-                t += h_try
                 y, f = y_new, f_new
+                grow = min(2.0, max(0.5, r)) if outer < s.n_it else min(1.0, max(0.5, r))
+                ctrl.accept(None if s.fixed_step else min(h_try * grow, max(h_cap, h_try)))
+                t = ctrl.t
                 times.append(t)
                 derivs.append(f)
-                stats.steps_accepted += 1
-                grow = min(2.0, max(0.5, r)) if outer < P["n_it"] else min(1.0, max(0.5, r))
-                h = h if (last or P["fixed_step"]) else min(h_try * grow, max(h_cap, h_try))
                 h_cap *= CAP_RELAX
-                if P["stiffness_detection"] and len(derivs) == ORDER:
+                if s.stiffness_detection and len(derivs) == ORDER:
                     det.update(derivs[2], derivs[1], derivs[0], ss.independent_mask())
                     stiff = det.stiff()
-                n_stiff = int(ss.allsum(int(stiff.sum())))
+                n_stiff = self.coll.count(int(stiff.sum()))
                 stats.stiff_steps += int(det.flag)
                 if int(det.flag) != stats.stiffness_history[-1][1]:
                     stats.stiffness_history.append([t, int(det.flag), n_stiff])
@@ -168,26 +142,23 @@ class TLISMNIAdams(Integrator):
                     log[k].append(v)
                 ss.observe(observer, t, y)
         except TLISMNIError as exc:             # at t = 0: no consistent initial state
-            raise IntegrationError(self.method, t, h, f"inner loop: {exc}") from None
+            raise IntegrationError(self.method, t, ctrl.h, f"inner loop: {exc}") from None
         finally:
+            stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
             ss.fill_stats(stats)
-        stats.t_final = t
+        stats.t_final = ctrl.t
         self._final = y
         ss.destroy()
-
-    def _check_step(self, t, h, reason):
-        if h < self.parameters["dt_min"]:
-            raise IntegrationError(self.method, t, h, f"step below dt_min = "
-                                   f"{self.parameters['dt_min']:g} after: {reason}")
 
     def _attempt(self, ss, times, derivs, y_n, t, h, mask, conv_mask, stats):
         """One step from (t, y_n); returns (y, f, |e|, outer iterations, predictor order) or
         raises _Rejected. Collective."""
-        P = self.parameters
+        s = self.settings
+        outer_tol = self.parameters["outer_tol"]
         p = len(times)                                   # predictor order 1, 2, 3
         q = min(p + 1, ORDER)                            # corrector order 2, 3, 3
-        beta = bashforth(list(times), h, p)
-        gamma = moulton(list(times), h, q)
+        beta = bashforth(times, h, p)
+        gamma = moulton(times, h, q)
         t_new = t + h
         y_pr = y_n + _combine(beta, list(derivs)[-p:])
         y_pr, f_k = ss.evaluate(t_new, y_pr)
@@ -195,19 +166,19 @@ class TLISMNIAdams(Integrator):
             raise _Rejected("non-finite predictor evaluation", 0.5)
         past = y_n + _combine(gamma[:-1], list(derivs)[len(derivs) - (q - 1):])
         y_prev, converged, change = y_pr, False, np.inf
-        for k in range(1, P["n_it"] + 1):
+        for k in range(1, s.n_it + 1):
             y_k, f_k = ss.evaluate(t_new, past + gamma[-1] * f_k)
             stats.outer_iterations += 1
             if not ss.all_finite(y_k, f_k):
                 raise _Rejected(f"non-finite corrector evaluation (outer iteration {k})", 0.5)
             change = ss.weighted_norm(y_k - y_prev, y_k, conv_mask)
             y_prev = y_k
-            if change <= P["outer_tol"]:
+            if change <= outer_tol:
                 converged = True
                 break
         if not converged:
-            raise _Rejected(f"outer loop did not converge in n_it = {P['n_it']} iterations "
-                            f"(last change {change:.3e} > outer_tol {P['outer_tol']:.3g})", 0.5)
+            raise _Rejected(f"outer loop did not converge in n_it = {s.n_it} iterations "
+                            f"(last change {change:.3e} > outer_tol {outer_tol:.3g})", 0.5)
         err = ss.weighted_norm(y_k - y_pr, y_k, mask)
         return y_k, f_k, err, k, p
 

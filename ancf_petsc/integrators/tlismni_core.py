@@ -6,41 +6,33 @@ returns the consistent state (q, q̇, q̈, λ):
 1. **Coordinate partitioning.** The columns of C_q (m × n_free) are split into m dependent and
    n − m independent ones by a QR factorization with column pivoting of C_q (the pivot columns
    are the best conditioned dependent set, as the LU with full pivoting of Wehage and Haug).
-   First version: C_q is gathered to rank 0 as a dense m × n array (its nonzeros travel as
-   triples), factorized by ``scipy.linalg.qr(pivoting=True)`` and the choice broadcast, so
-   every rank agrees. The columns are ordered by *global coordinate id* before pivoting, so
-   the partition (ties included) does not depend on the number of ranks. A rank-deficient
-   C_q (redundant constraints) is an error.
-   At every call the 1-norm condition number of the dependent block C_qd at the guess is
-   estimated (LAPACK ``gecon`` after an LU, on rank 0, from the gathered m × m block); if it
-   exceeds ``cond_max``, or the Newton loop fails, the coordinates are **repartitioned** at
-   the guess (``repartitions`` counts it; the independent values of the guess are kept for
-   the new independent set).
+   C_q is gathered to rank 0 as a dense m × n array (its nonzeros travel as triples),
+   factorized by ``scipy.linalg.qr(pivoting=True)`` and the choice broadcast, so every rank
+   agrees. The columns are ordered by *global coordinate id* before pivoting, so the
+   partition (ties included) does not depend on the number of ranks. A rank-deficient C_q
+   (redundant constraints) is an error. At every call (``check_condition``) the 1-norm
+   condition number of the dependent block C_qd at the guess is estimated; if it exceeds
+   ``cond_max``, or the Newton loop fails, the coordinates are **repartitioned** at the
+   guess (``repartitions`` counts it; the independent values of the guess are kept).
+2. **Newton on eq. 18** for the dependent coordinates, C_qd Δq_d = −C with the independent
+   coordinates fixed; converged when ‖C‖∞ ≤ tol·max(1, ‖q‖∞).
+3. **Eq. 19** for the velocities: C_qd q̇_d = −C_t − C_qi q̇_i at the converged q.
+4. **Eq. 17** for accelerations and multipliers, [[M, C_qᵀ], [C_q, 0]] [q̈; λ] = [Q; Q_c],
+   Q = −R(q, q̇, t) from the model.
 
-2. **Newton on eq. 18** for the dependent coordinates, [C_q; I_i] Δq = [−C; 0]. The
-   rectangular-layout system is embedded in the square saddle-point form that PETSc/MUMPS
-   factorizes with the row and column layouts of the augmented system below:
+The linear algebra of steps 2–4 sits behind one small interface (``set_partition``,
+``condition``, ``dependent_solve``, ``accelerations``), with two implementations:
+:class:`~.replicated_algebra.ReplicatedAlgebra` (m ≤ ``schur_max``: the m × m blocks
+replicated on every rank, eq. 17 by the Schur complement on the stored factor of M) and
+:class:`~.augmented_algebra.AugmentedAlgebra` (any m: sparse augmented systems). With
+``acceleration_solver = "auto"`` a singular M (a flat rigid body) switches eq. 17 to the
+augmented system once (``schur_fallbacks``).
 
-       [ P_i      P_d C_qᵀ ] [Δq]   [ 0 ]          P_i, P_d: 0/1 diagonals selecting the
-       [ C_q      0        ] [ μ] = [−C ]          independent / dependent coordinates.
-
-   Its rows for independent coordinates read Δq_i = 0, those for dependent ones C_qdᵀ μ = 0,
-   so μ = 0 and C_qd Δq_d = −C: exactly eq. 18, nonsingular iff C_qd is (its singular values
-   are 1 and those of C_qd, so it is no worse conditioned). Full Newton (one MUMPS LU per
-   iteration), converged when ‖C‖∞ ≤ tol·max(1, ‖q‖∞).
-
-3. **Eq. 19** for the velocities: the same matrix at the converged q with right-hand side
-   [P_i q̇_guess; −C_t].
-
-4. **Eq. 17** for accelerations and multipliers: the sparse augmented system
-   [[M, C_qᵀ], [C_q, 0]] [q̈; λ] = [Q; Q_c], Q = −R(q, q̇, t) from the model, assembled as one
-   monolithic AIJ matrix (COO pattern: mass pattern + C_q + C_qᵀ, built once) and solved by
-   MUMPS LU. Monolithic rather than a Schur complement on M: it needs no M⁻¹C_qᵀ (m solves)
-   and stays sparse for any m. No dense n × n matrix is formed anywhere.
-
-Augmented layout: rank r owns its n_r free coordinates followed by its m_r constraint rows, so
-the global index of free equation e (owned by rank r) is e + m_start(r) and that of constraint
-row i (owned by r) is i + n_end(r).
+Work per call: the constraints are evaluated on owned arrays (``ConstraintSet``: one gather
+of the needed coordinates per state, constant-affine joints as one product, C_q refreshed
+only where it can change); factorizations are kept while C_q is unchanged; the returned
+state's Vecs come from a pool (:meth:`release` gives them back) so a call creates no PETSc
+objects. No dense n × n matrix is formed anywhere.
 
 Sign convention: M q̈ + C_qᵀ λ = Q, so the generalized constraint force on the bodies is −C_qᵀλ
 (for a pin: the ground reaction force on the node is −λ).
@@ -56,12 +48,12 @@ import scipy.linalg
 from petsc4py import PETSc
 
 from ..assembly.constraint_set import ConstraintSet
-from .small_constraints import ReplicatedConstraintAlgebra, SingularBlock
+from .augmented_algebra import AugmentedAlgebra
+from .collectives import Collectives
+from .replicated_algebra import ReplicatedAlgebra, SingularBlock
+from .solvers import DirectSolver
 
-INT = PETSc.IntType
-INF = PETSc.NormType.NORM_INFINITY
-
-__all__ = ["TLISMNICore", "ConsistentState", "TLISMNIError"]
+__all__ = ["TLISMNICore", "ConsistentState", "TLISMNIError", "condition_1norm"]
 
 
 class TLISMNIError(RuntimeError):
@@ -83,7 +75,7 @@ class ConsistentState:
     cond: float             # condition estimate of C_qd at the guess (1-norm)
 
 
-def _cond1(B):
+def condition_1norm(B):
     """1-norm condition estimate of a square dense matrix (inf if singular)."""
     if B.shape[0] == 0:
         return 1.0
@@ -109,14 +101,17 @@ class TLISMNICore:
     cond_max : repartition when the condition estimate of C_qd exceeds it.
     rank_tol : relative threshold on the pivots |R_kk| / |R_00| of the partitioning QR.
     t0, q0 : configuration of the initial partition (default: 0, ``model.initial_state()``).
-    prefix : PETSc options prefix of the two KSPs (``<prefix>pos_``, ``<prefix>acc_``).
+    prefix : PETSc options prefix of the solvers (``<prefix>pos_``, ``<prefix>acc_``,
+        ``<prefix>mass_``).
+    acceleration_solver : "auto" (replicated algebra for m ≤ schur_max, else augmented),
+        "schur" (replicated) or "augmented".
 
     Attributes
     ----------
     independent, dependent : free-equation indices (PETSc numbering), sorted, every rank.
     independent_coordinates : the same as global coordinate ids (layout independent).
     repartitions : repartitions after the initial partition.  cond : last condition estimate.
-    newton_iterations, factorizations, calls : running counters.
+    newton_iterations, calls : running counters; :attr:`factorizations`.
     """
 
     def __init__(self, model, constraints, tol=1e-10, max_iter=25, cond_max=1e6, rank_tol=1e-10,
@@ -125,6 +120,7 @@ class TLISMNICore:
         self.model = model
         self.cs = cs = ConstraintSet(model, constraints)
         self.comm = model.comm
+        self.coll = Collectives(model.comm)
         self.rank = self.comm.getRank()
         self.tol, self.max_iter = float(tol), int(max_iter)
         self.cond_max, self.rank_tol = float(cond_max), float(rank_tol)
@@ -133,97 +129,55 @@ class TLISMNICore:
         self.n_owned, self.m_owned = cs.n_owned, cs.m_owned
         if self.m > self.n:
             raise ValueError(f"{self.m} constraint equations on {self.n} free coordinates")
-        self.repartitions = 0
-        self.newton_iterations = 0
-        self.factorizations = 0
-        self.calls = 0
-        self.cond = np.nan
         if acceleration_solver not in ("auto", "schur", "augmented"):
             raise ValueError(f"acceleration_solver must be auto, schur or augmented, "
                              f"got {acceleration_solver!r}")
         self._auto = acceleration_solver == "auto"
         self.acceleration_solver = (acceleration_solver if not self._auto else
                                     ("schur" if self.m <= schur_max else "augmented"))
+        self.repartitions = self.newton_iterations = self.calls = 0
         self.schur_fallbacks = 0
+        self.cond = np.nan
         self._prefix = prefix
-        self._kspM = None
-        self._template = None
-        # few constraint equations: eqs. 18, 19 with the replicated m × m block C_qd and
-        # eq. 17 by the Schur complement on the factor of M (small_constraints.py)
-        self.small = (ReplicatedConstraintAlgebra(cs, model, self._mass_ksp)
-                      if self.acceleration_solver == "schur" else None)
-        self._build_augmented(prefix)
-        self._C = cs.create_row_vec()
+        self._mass = None
+        self.algebra = (ReplicatedAlgebra(cs, self.mass_solver)
+                        if self.acceleration_solver == "schur"
+                        else AugmentedAlgebra(cs, model, prefix))
+        self._acc_algebra = self.algebra
+        self._pool = []
+        self._f = model.create_vec()
         if q0 is None:
             q0, v0 = model.initial_state()
             v0.destroy()
-        cs.evaluate(t0, q0, Cq=True)
+        if self.m:
+            cs.update_cq(t0, cs.gather(q0))
         self._partition()
 
-    # ------------------------------------------------------------------ layout & patterns
-    def _build_augmented(self, prefix):
-        cs, dm = self.cs, self.model.dofmap
-        N = self.n + self.m
-        nloc = self.n_owned + self.m_owned
-        mi, mj = dm.coo_pattern()
-        mi, mj = cs.augmented_eq(mi), cs.augmented_eq(mj)
-        d = cs.augmented_eq(np.arange(cs.rstart, cs.rend))
-        ci, cj = cs.augmented_row(cs.coo_i), cs.augmented_eq(cs.coo_j)
-        self._n_mass, self._n_diag, self._n_cq = mi.size, d.size, ci.size
-        self._cq_col_eq = cs.coo_j
+    # ------------------------------------------------------------------ resources
+    def mass_solver(self) -> DirectSolver:
+        """The factored constant mass matrix M (built on first use, kept for the run)."""
+        if self._mass is None:
+            self._mass = DirectSolver(self.model.mass.mat, self._prefix + "mass_")
+        return self._mass
 
-        def mat(ii, jj):
-            A = PETSc.Mat().create(comm=self.comm)
-            A.setSizes(((nloc, N), (nloc, N)))
-            A.setType(PETSc.Mat.Type.AIJ)
-            A.setPreallocationCOO(np.concatenate(ii).astype(INT), np.concatenate(jj).astype(INT))
-            return A
+    @property
+    def factorizations(self) -> int:
+        n = self.algebra.factorizations + (self._mass.factorizations if self._mass else 0)
+        if self._acc_algebra is not self.algebra:
+            n += self._acc_algebra.factorizations
+        return n
 
-        # eq. 17: [[M, C_qᵀ], [C_q, 0]] (a zero diagonal block keeps the λ-diagonal in the pattern)
-        self.K17 = mat([mi, d, ci, cj], [mj, d, cj, ci])
-        # eq. 18/19: [[P_i, P_d C_qᵀ], [C_q, 0]]
-        self.K18 = mat([d, ci, cj], [d, cj, ci])
-        self._k17_vals = np.zeros(mi.size + d.size + 2 * ci.size)
-        self._k17_vals[:mi.size] = self.model.mass.values
-        self._k18_vals = np.zeros(d.size + 2 * ci.size)
-        self.ksp18 = self._ksp(self.K18, prefix + "pos_")
-        self.ksp17 = self._ksp(self.K17, prefix + "acc_")
-        self._rhs = PETSc.Vec().createMPI((nloc, N), comm=self.comm)
-        self._sol = self._rhs.duplicate()
+    def _vecs(self):
+        """Four Vecs (q, q̇, q̈: free layout; λ: row layout) from the pool."""
+        if self._pool:
+            return self._pool.pop()
+        q = self._f.duplicate()
+        return q, q.duplicate(), q.duplicate(), self.cs.create_row_vec()
 
-    def _new_vec(self):
-        """A free-coordinate Vec (plain MPI layout: cheaper than the ghosted model vectors)."""
-        if self._template is None:
-            self._template = PETSc.Vec().createMPI((self.n_owned, self.n), comm=self.comm)
-        return self._template.duplicate()
-
-    def _ksp(self, A, prefix, solver="mumps"):
-        ksp = PETSc.KSP().create(comm=self.comm)
-        ksp.setOptionsPrefix(prefix)
-        ksp.setOperators(A)
-        ksp.setType(PETSc.KSP.Type.PREONLY)
-        pc = ksp.getPC()
-        pc.setType(PETSc.PC.Type.LU)
-        pc.setFactorSolverType(solver)
-        ksp.setFromOptions()
-        return ksp
-
-    def _solve(self, ksp, top, bottom):
-        """Solve the augmented system with rhs [top (n_owned); bottom (m_owned)]; returns
-        (x part, multiplier part) as local arrays, or None if the factorization failed."""
-        self._rhs.setArray(np.concatenate([top, bottom]))
-        self.factorizations += 1
-        try:
-            ksp.solve(self._rhs, self._sol)
-            ok = ksp.getConvergedReason() >= 0
-        except PETSc.Error:
-            ok = False
-        a = self._sol.getArray(readonly=True)
-        ok = ok and bool(np.all(np.isfinite(a)))
-        ok = self.comm.tompi4py().allreduce(ok, op=_land())
-        if not ok:
-            return None
-        return a[:self.n_owned].copy(), a[self.n_owned:].copy()
+    def release(self, st: ConsistentState | None):
+        """Give a state's Vecs back to the pool (the state must not be used afterwards)."""
+        if st is not None:
+            self._pool.append((st.q, st.qdot, st.qddot, st.lam))
 
     # ------------------------------------------------------------------ partitioning
     def _set_partition(self, dep):
@@ -235,13 +189,12 @@ class TLISMNICore:
         self.independent = np.flatnonzero(~mask)
         self.independent_coordinates = np.sort(self.cs.free_coord[self.independent])
         self._indep_owned = (~mask[self.cs.rstart:self.cs.rend]).astype(np.float64)
-        if getattr(self, "small", None) is not None:
-            self.small.set_partition(mask)
-        j = self._cq_col_eq
-        self._cqT_mask = np.where(j >= 0, mask[np.maximum(j, 0)], False).astype(np.float64)
+        self.algebra.set_partition(mask)
+        if self._acc_algebra is not self.algebra:
+            self._acc_algebra.set_partition(mask)
 
     def _partition(self):
-        """Partition at the current C_q values (collective); returns the new condition estimate."""
+        """Partition at the current C_q values (collective); returns the condition estimate."""
         A = self.cs.gather_cq_dense(root=0)
         msg = None
         if self.rank == 0:
@@ -257,7 +210,7 @@ class TLISMNICore:
                         raise TLISMNIError(f"constraint Jacobian has rank {rank} < m = {self.m} "
                                            "(redundant or conflicting constraints)")
                     dep = np.sort(nat[P[:self.m]])
-                    cond = _cond1(A[:, dep])
+                    cond = condition_1norm(A[:, dep])
                 msg = ("ok", dep, cond)
             except Exception as exc:           # noqa: BLE001 - re-raised on every rank
                 msg = ("error", repr(exc), None)
@@ -270,264 +223,191 @@ class TLISMNICore:
 
     def repartition(self, t, q):
         """Recompute the independent/dependent split at (t, q); counted. Collective."""
-        self.cs.evaluate(t, q, Cq=True)
+        self.cs.update_cq(t, self.cs.gather(q))
         self.repartitions += 1
         return self._partition()
 
     def condition(self):
         """1-norm condition estimate of C_qd at the current C_q values (every rank)."""
-        if self.small is not None:
-            return float(self.small.factor_dependent()[1])
-        i, j, v = self.cs.cq_triples()
-        keep = self._dep_mask[j] if j.size else np.zeros(0, bool)
-        parts = self.comm.tompi4py().gather((i[keep], j[keep], v[keep]), root=0)
-        cond = None
-        if self.rank == 0:
-            col = np.full(self.n, -1, dtype=np.int64)
-            col[self.dependent] = np.arange(self.dependent.size)
-            B = np.zeros((self.m, self.m))
-            for i, j, v in parts:
-                np.add.at(B, (i, col[j]), v)
-            cond = _cond1(B)
-        return float(self.comm.tompi4py().bcast(cond, root=0))
+        return self.algebra.condition()
 
     # ------------------------------------------------------------------ the inner loop
-    def _assemble_k18(self):
-        v = self._k18_vals
-        nd, nc = self._n_diag, self._n_cq
-        cq = self.cs.cq_values
-        v[:nd] = self._indep_owned
-        v[nd:nd + nc] = cq
-        v[nd + nc:] = cq * self._cqT_mask
-        self.K18.setValuesCOO(v)
-        self.K18.assemble()
-
-    def _assemble_k17(self):
-        v = self._k17_vals
-        o = self._n_mass + self._n_diag
-        nc = self._n_cq
-        cq = self.cs.cq_values
-        v[o:o + nc] = cq
-        v[o + nc:] = cq
-        self.K17.setValuesCOO(v)
-        self.K17.assemble()
-
-    def _newton(self, t, q):
-        """Newton on eq. 18 in place on q; returns (converged, iterations, ‖C‖∞, sub-vectors)."""
-        cs, C = self.cs, self._C
-        scale = max(1.0, q.norm(INF))
-        zeros = np.zeros(self.n_owned)
+    def _newton(self, t, q, scale):
+        """Newton on eq. 18 in place on q (a Vec); returns (converged, iterations, ‖C‖∞,
+        need values of q)."""
+        cs = self.cs
+        qa = q.getArray()
+        qn = cs.gather(q)
+        cs.update_cq(t, qn)
         it, prev = 0, np.inf
         while True:
-            qs = cs.evaluate(t, q, C=C, Cq=True)
-            cn = C.norm(INF)
+            C = cs.c_values(t, qn)
+            cn = self.coll.max(float(np.abs(C).max(initial=0.0)))
             if not np.isfinite(cn):
-                return False, it, cn, qs
+                return False, it, cn, qn
             if cn <= self.tol * scale:
-                return True, it, cn, qs
+                return True, it, cn, qn
             # give up at max_iter, or when ‖C‖ grows after the first two steps (a diverging
             # Newton on an ill-conditioned partition; the caller repartitions and retries)
             if it >= self.max_iter or (it >= 2 and cn > prev):
-                return False, it, cn, qs
+                return False, it, cn, qn
             prev = cn
-            if self.small is not None:                   # C_qd Δq_d = −C, replicated
-                lu, _ = self.small.factor_dependent()
-                if lu is None:
-                    return False, it, cn, qs
-                dq = self.small.solve_dependent(lu, -self.small.gather_rows(C))
-                qa = q.getArray()
-                qa[self.small.own_dep_local] += dq
-                it += 1
-                continue
-            self._assemble_k18()
-            sol = self._solve(self.ksp18, zeros, -C.getArray(readonly=True))
-            if sol is None:
-                return False, it, cn, qs
-            q.setArray(q.getArray(readonly=True) + sol[0])
+            dq = self.algebra.dependent_solve(-C)
+            if dq is None:
+                return False, it, cn, qn
+            qa += dq
+            q.stateIncrease()                         # written through a view
             it += 1
+            qn = cs.gather(q)
+            cs.update_cq(t, qn)
 
-    def positions(self, t, q_guess):
-        """Consistent coordinates from ``q_guess`` (independent ones kept). Returns
-        (q, iterations, repartitions in this call, ‖C‖∞, sub-vectors). Collective."""
+    def positions(self, t, q_guess, out=None):
+        """Consistent coordinates from ``q_guess`` (independent ones kept) in ``out`` (a Vec;
+        default a new one). Returns (q, iterations, repartitions in this call, ‖C‖∞, need
+        values). Collective."""
+        q = q_guess.duplicate() if out is None else out
         rep = 0
-        self.cs.evaluate(t, q_guess, Cq=True)
         if self.check_condition and self.m:
+            self.cs.update_cq(t, self.cs.gather(q_guess))
             self.cond = self.condition()
             if not self.cond <= self.cond_max:
                 self.repartitions += 1
                 rep += 1
                 self._partition()
+        scale = max(1.0, self.coll.max(float(np.abs(q_guess.getArray(readonly=True)).max(initial=0.0))))
         while True:
-            q = q_guess.copy()
-            ok, it, cn, qs = self._newton(t, q)
+            q_guess.copy(q)
+            ok, it, cn, qn = self._newton(t, q, scale)
             self.newton_iterations += it
             if ok:
-                return q, it, rep, cn, qs
-            q.destroy()
+                return q, it, rep, cn, qn
             if rep:
                 raise TLISMNIError(f"inner loop did not converge at t = {t:g}: ‖C‖∞ = {cn:.3e} "
                                    f"after {it} Newton iterations (cond C_qd = {self.cond:.3e})")
             self.repartition(t, q_guess)
             rep += 1
 
-    def velocities(self, t, q, qdot_guess, qs=None):
-        """q̇ from eq. 19 (independent entries of ``qdot_guess`` kept), with C_q at q already
-        evaluated by the caller when ``qs`` is given. Collective."""
+    def velocities(self, t, q, qdot_guess, qs=None, out=None):
+        """q̇ from eq. 19 (independent entries of ``qdot_guess`` kept) into ``out``; ``qs``:
+        the need values of q when the caller has them. Collective."""
         cs = self.cs
-        if qs is None:
-            qs = cs.evaluate(t, q, Cq=True)
-        Ct = cs.C_t(t, q, qs=qs)
-        if self.small is not None:                       # C_qd q̇_d = −C_t − C_qi q̇_i
-            v = self._new_vec()
-            v.setArray(qdot_guess.getArray(readonly=True) * self._indep_owned)
-            w = cs.create_row_vec()
-            cs.Cq.mult(v, w)
-            rhs = -self.small.gather_rows(Ct) - self.small.gather_rows(w)
-            w.destroy()
-            Ct.destroy()
-            lu, _ = self.small.factor_dependent()
-            if lu is None:
-                v.destroy()
-                raise TLISMNIError(f"velocity solve (eq. 19) failed at t = {t:g}: C_qd singular")
-            va = v.getArray()
-            va[self.small.own_dep_local] = self.small.solve_dependent(lu, rhs)
-            return v
-        self._assemble_k18()
-        sol = self._solve(self.ksp18, qdot_guess.getArray(readonly=True) * self._indep_owned,
-                          -Ct.getArray(readonly=True))
-        Ct.destroy()
-        if sol is None:
-            raise TLISMNIError(f"velocity solve (eq. 19) failed at t = {t:g}")
-        v = self._new_vec()
-        v.setArray(sol[0])
+        qn = cs.gather(q) if qs is None else qs
+        v = qdot_guess.duplicate() if out is None else out
+        va = v.getArray()
+        np.multiply(qdot_guess.getArray(readonly=True), self._indep_owned, out=va)
+        v.stateIncrease()
+        rhs = -cs.ct_values(t, qn) - cs.cq_mult(cs.gather(va))
+        x = self.algebra.dependent_solve(rhs)
+        if x is None:
+            raise TLISMNIError(f"velocity solve (eq. 19) failed at t = {t:g}: C_qd singular")
+        va += x
+        v.stateIncrease()
         return v
 
-    def _mass_ksp(self):
-        """KSP on the constant mass matrix M: factored (MUMPS LU) once, reused by every call."""
-        if self._kspM is None:
-            # serial: PETSc's own sparse LU (MUMPS costs ~0.15 ms per solve at n ~ 50);
-            # parallel: MUMPS. Either can be changed with -<prefix>mass_pc_factor_mat_solver_type
-            solver = "petsc" if self.comm.getSize() == 1 else "mumps"
-            self._kspM = self._ksp(self.model.mass.mat, self._prefix + "mass_", solver)
-        return self._kspM
-
-    def accelerations(self, t, q, qdot, qs=None):
-        """(q̈, λ) from eq. 17 at (t, q, q̇). Collective.
+    def accelerations(self, t, q, qdot, qs=None, out=None, lam=None):
+        """(q̈, λ) from eq. 17 at (t, q, q̇), into ``out`` and ``lam`` (Vecs; default new
+        ones). Collective.
 
         ``acceleration_solver = "schur"`` reuses the constant mass-matrix factor (the default
         for m ≤ schur_max constraint equations); ``"augmented"`` factors the sparse
-        [[M, C_qᵀ], [C_q, 0]] at every call (any m, and M may be singular). With ``"auto"``,
+        [[M, C_qᵀ], [C_q, 0]] when C_q changes (any m, and M may be singular). With ``"auto"``,
         a singular M switches to the augmented system once, counted in ``schur_fallbacks``."""
         cs, model = self.cs, self.model
-        if qs is None:
-            qs = cs.evaluate(t, q, Cq=True)
-        Qc = cs.Q_c(t, q, qdot, qs=qs)
-        f = self._new_vec()
+        qn = cs.gather(q) if qs is None else qs
+        Qc = cs.qc_values(t, qn, cs.gather(qdot))
+        f = self._f
         model.residual(t, q, qdot, f)                 # R = Q_int − Q_ext = −Q
-        finite = bool(np.all(np.isfinite(f.getArray(readonly=True))))
-        if not self.comm.tompi4py().allreduce(finite, op=_land()):
-            Qc.destroy()
-            f.destroy()
+        if not self.coll.all_finite(f.getArray(readonly=True)):
             raise TLISMNIError(f"generalized forces are not finite at t = {t:g}")
-        if self.acceleration_solver == "schur":
+        a = self._f.duplicate() if out is None else out
+        try:
+            a, lam_rows = self._acc_algebra.accelerations(f, Qc, a)
+        except SingularBlock as exc:
+            if not (self._auto and self._acc_algebra is self.algebra
+                    and isinstance(self.algebra, ReplicatedAlgebra)):
+                raise TLISMNIError(f"acceleration solve (eq. 17) failed at t = {t:g}: {exc}") \
+                    from None
+            # M itself is singular (e.g. a flat rigid body: J̄ has a zero eigenvalue); the
+            # augmented system is regular through C_q. Switch for good, and say so.
+            self._acc_algebra = AugmentedAlgebra(cs, model, self._prefix)
+            self._acc_algebra.set_partition(self._dep_mask)
+            self.acceleration_solver = "augmented"
+            self.schur_fallbacks += 1
+            PETSc.Sys.Print("tlismni: the mass matrix is singular; eq. 17 is solved with the "
+                            "augmented system from now on", comm=self.comm)
+            model.residual(t, q, qdot, f)
             try:
-                out = self.small.accelerations(f, Qc)
-                Qc.destroy()
-                return out
-            except SingularBlock as exc:
-                if not self._auto:
-                    Qc.destroy()
-                    f.destroy()
-                    raise TLISMNIError(f"acceleration solve (eq. 17, Schur on M) failed at "
-                                       f"t = {t:g}: {exc}") from None
-                # M itself is singular (e.g. a flat rigid body: J̄ has a zero eigenvalue); the
-                # augmented system is regular through C_q. Switch for good, and say so.
-                self.acceleration_solver = "augmented"
-                self.schur_fallbacks += 1
-                PETSc.Sys.Print("tlismni: the mass matrix is singular; eq. 17 is solved with the "
-                                "augmented system from now on", comm=self.comm)
-                model.residual(t, q, qdot, f)
-        self._assemble_k17()
-        sol = self._solve(self.ksp17, -f.getArray(readonly=True), Qc.getArray(readonly=True))
-        Qc.destroy()
-        if sol is None:
-            f.destroy()
-            raise TLISMNIError(f"acceleration solve (eq. 17) failed at t = {t:g}")
-        f.setArray(sol[0])
-        lam = cs.create_row_vec()
-        lam.setArray(sol[1])
-        return f, lam
+                a, lam_rows = self._acc_algebra.accelerations(f, Qc, a)
+            except SingularBlock as exc2:
+                raise TLISMNIError(f"acceleration solve (eq. 17) failed at t = {t:g}: "
+                                   f"{exc2}") from None
+        lam = cs.create_row_vec() if lam is None else lam
+        lam.setArray(lam_rows)
+        return a, lam
 
     def consistent_state(self, t, q_guess, qdot_guess) -> ConsistentState:
         """Full consistent (q, q̇, q̈, λ) at time t (eqs. 18, 19, 17). Collective.
 
         ``q_guess``: all free coordinates (independent ones are kept, dependent ones are the
-        Newton start). ``qdot_guess``: a free-coordinate Vec whose independent entries are used.
+        Newton start). ``qdot_guess``: a free-coordinate Vec whose independent entries are
+        used. The state's Vecs come from the pool: :meth:`release` them when done.
         """
         self.calls += 1
-        if self.m == 0:
-            return self._unconstrained_state(t, q_guess, qdot_guess)
-        q, it, rep, cn, qs = self.positions(t, q_guess)
-        qdot = self.velocities(t, q, qdot_guess, qs=qs)
-        qddot, lam = self.accelerations(t, q, qdot, qs=qs)
-        return ConsistentState(t, q, qdot, qddot, lam, it, rep, cn, self.cond)
+        q, v, a, lam = self._vecs()
+        try:
+            if self.m == 0:
+                return self._unconstrained_state(t, q_guess, qdot_guess, q, v, a, lam)
+            q, it, rep, cn, qn = self.positions(t, q_guess, out=q)
+            self.velocities(t, q, qdot_guess, qs=qn, out=v)
+            self.accelerations(t, q, v, qs=qn, out=a, lam=lam)
+        except BaseException:
+            self._pool.append((q, v, a, lam))
+            raise
+        return ConsistentState(t, q, v, a, lam, it, rep, cn, self.cond)
 
-    def _unconstrained_state(self, t, q_guess, qdot_guess) -> ConsistentState:
+    def _unconstrained_state(self, t, q_guess, qdot_guess, q, v, a, lam) -> ConsistentState:
         """No constraint equations (clamps are eliminated coordinates): every coordinate is
         independent, q and q̇ are the guesses and eq. 17 reduces to M q̈ = Q, solved with the
         stored factor of M."""
-        q, qdot = q_guess.copy(), qdot_guess.copy()
-        f = self._new_vec()
-        self.model.residual(t, q, qdot, f)
-        f.scale(-1.0)                                   # Q = −R
-        a = f.duplicate()
-        ksp = self._mass_ksp()
-        ksp.solve(f, a)
-        self.factorizations += 1
-        f.destroy()
-        ok = self.comm.tompi4py().allreduce(
-            ksp.getConvergedReason() >= 0 and bool(np.all(np.isfinite(a.getArray(readonly=True)))),
-            op=_land())
-        if not ok:
-            a.destroy()
-            raise TLISMNIError(f"acceleration solve (M q'' = Q) failed at t = {t:g}")
-        return ConsistentState(t, q, qdot, a, self.cs.create_row_vec(), 0, 0, 0.0, 1.0)
+        q_guess.copy(q)
+        qdot_guess.copy(v)
+        f = self._f
+        self.model.residual(t, q, v, f)
+        mass = self.mass_solver()
+        if not mass.solve(f, a):
+            raise TLISMNIError(f"acceleration solve (M q'' = Q) failed at t = {t:g}: "
+                               f"{mass.failure}")
+        aa = a.getArray()
+        np.negative(aa, out=aa)                         # M q̈ = Q = −R
+        a.stateIncrease()
+        return ConsistentState(t, q, v, a, lam, 0, 0, 0.0, 1.0)
 
     def residuals(self, t, q, qdot, qddot):
-        """(‖C‖∞, ‖C_q q̇ + C_t‖∞, ‖C_q q̈ − Q_c‖∞). Collective."""
+        """(‖C‖∞, ‖C_q q̇ + C_t‖∞, ‖C_q q̈ − Q_c‖∞) at Vecs q, q̇, q̈. Collective."""
         cs = self.cs
-        C = cs.create_row_vec()
-        qs = cs.evaluate(t, q, C=C, Cq=True)
-        Ct = cs.C_t(t, q, qs=qs)
-        Qc = cs.Q_c(t, q, qdot, qs=qs)
-        w = cs.create_row_vec()
-        cs.Cq.mult(qdot, w)
-        w.axpy(1.0, Ct)
-        r_v = w.norm(INF)
-        cs.Cq.mult(qddot, w)
-        w.axpy(-1.0, Qc)
-        r_a = w.norm(INF)
-        r_p = C.norm(INF)
-        for v in (C, Ct, Qc, w):
-            v.destroy()
-        return r_p, r_v, r_a
+        if self.m == 0:
+            return 0.0, 0.0, 0.0
+        qn = cs.gather(q)
+        cs.update_cq(t, qn)
+        vn = cs.gather(qdot)
+        r_p = np.abs(cs.c_values(t, qn)).max(initial=0.0)
+        r_v = np.abs(cs.cq_mult(vn) + cs.ct_values(t, qn)).max(initial=0.0)
+        r_a = np.abs(cs.cq_mult(cs.gather(qddot)) - cs.qc_values(t, qn, vn)).max(initial=0.0)
+        return tuple(self.coll.max_array(np.array([r_p, r_v, r_a])))
 
     def lambdas(self, lam):
         """Multipliers per constraint (list order), every rank."""
         return self.cs.rows_natural(lam)
 
     def destroy(self):
-        for o in (self.ksp17, self.ksp18, self.K17, self.K18, self._rhs, self._sol, self._C):
-            o.destroy()
-        if self._kspM is not None:
-            self._kspM.destroy()
-        if self.small is not None:
-            self.small.destroy()
-        if self._template is not None:
-            self._template.destroy()
+        for vecs in self._pool:
+            for o in vecs:
+                o.destroy()
+        self._pool = []
+        self.algebra.destroy()
+        if self._acc_algebra is not self.algebra:
+            self._acc_algebra.destroy()
+        if self._mass is not None:
+            self._mass.destroy()
+        self._f.destroy()
         self.cs.destroy()
-
-
-def _land():
-    from mpi4py import MPI
-    return MPI.LAND

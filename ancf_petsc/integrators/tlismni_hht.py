@@ -85,7 +85,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base import IntegrationError, Integrator, RunStats
-from .petsc_solvers import scoped_options
+from .step_control import StepController, grid_steps, trial_step
 
 __all__ = ["TLISMNIHHT", "hht_parameters", "newmark_update", "hht_acceleration", "hht_step",
            "StepResult", "grid_steps", "trial_step"]
@@ -156,116 +156,66 @@ def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce)
                       f"iterations: last change {change:.3e} (outer_tol {tol:g})")
 
 
-def grid_steps(t_end: float, dt: float) -> int:
-    """Number of grid intervals: t_k = k·dt for k < n, t_n = t_end, every one ≤ dt."""
-    return max(1, math.ceil(t_end / dt - 1e-9))
-
-
-def trial_step(t: float, target: float, h: float, snap: float = 1e-6):
-    """(t_new, h, reaches) of the next attempt from t with step h towards the grid point
-    ``target``: the step is clipped to it (and snapped to it when within snap·h short)."""
-    if t + h >= target - snap * h:
-        return target, target - t, True
-    return t + h, h, False
-
-
 # ------------------------------------------------------------------ the integrator
 class TLISMNIHHT(Integrator):
     method = "tlismni_hht"
 
-    def _settings(self):
-        s = self.settings
-        alpha = float(s.get("alpha", -0.3))
-        if not -1.0 / 3.0 - 1e-14 <= alpha <= 0.0:
-            raise ValueError(f"tlismni_hht: alpha must be in [-1/3, 0] (got {alpha})")
-        beta, gamma = hht_parameters(alpha)
-        p = {"alpha": alpha, "beta": beta, "gamma": gamma, "n_it": int(s.get("n_it", 5)),
-             "outer_tol": float(s.get("outer_tol", 1e-8)),
-             "cond_max": float(s.get("cond_max", 5.0)),
-             "max_halvings": int(s.get("max_halvings", 10)),
-             "max_steps": int(s.get("max_steps", 10_000_000)),
-             "dt": float(s["dt"]), "t_end": float(s["t_end"]),
-             "tol": s["newton_rtol"], "max_iter": s["newton_max_it"]}
-        if p["n_it"] < 1 or p["max_halvings"] < 0 or p["max_steps"] < 1:
-            raise ValueError(f"tlismni_hht: need n_it ≥ 1, max_halvings ≥ 0, max_steps ≥ 1 "
-                             f"(got {p['n_it']}, {p['max_halvings']}, {p['max_steps']})")
-        return p
+    def __init__(self, model, settings, prefix: str = "ancf_"):
+        super().__init__(model, settings, prefix)
+        beta, gamma = hht_parameters(self.settings.alpha)
+        self.parameters.update(beta=beta, gamma=gamma)
 
     def _run(self, observer, stats: RunStats):
         from .tlismni_core import TLISMNICore, TLISMNIError
 
-        m = self.model
-        P = self.parameters = self._settings()
-        with scoped_options(self.prefix, self.settings.get("petsc_options", {})):
-            core = TLISMNICore(m, m.constraints, tol=P["tol"], max_iter=P["max_iter"],
-                               cond_max=P["cond_max"], prefix=self.prefix + "tlismni_")
+        m, s = self.model, self.settings
+        ctrl = StepController(self.method, s.t_end, s.dt, grid=True, max_steps=s.max_steps,
+                              max_halvings=s.max_halvings)
+        core = TLISMNICore(m, m.constraints, tol=s.newton_rtol, max_iter=s.newton_max_it,
+                           cond_max=s.cond_max, prefix=self.prefix + "tlismni_")
         self.core = core
-        comm = self.comm.tompi4py()
-        dt, t_end = P["dt"], P["t_end"]
-        h_min = dt / 2.0 ** P["max_halvings"]
-        n_grid = grid_steps(t_end, dt)
-        t = 0.0
         q0, v0 = m.initial_state()
-        st = qg = vg = None
+        st = None
         try:
-            if n_grid > P["max_steps"]:
-                raise IntegrationError(self.method, t, dt,
-                                       f"step budget max_steps = {P['max_steps']} exhausted: "
-                                       f"the grid needs {n_grid} steps")
             try:
                 st = core.consistent_state(0.0, q0, v0)
             except TLISMNIError as exc:
-                raise IntegrationError(self.method, 0.0, dt,
+                raise IntegrationError(self.method, 0.0, s.dt,
                                        f"inner loop (initial state): {exc}") from None
             self.state = st
             observer(0.0, st.q, st.qdot)
             a = st.qddot.getArray(readonly=True).copy()     # algorithmic a_0 = ã_0
-            qg, vg = st.q.duplicate(), st.q.duplicate()
-            k, level = 1, 0                                  # grid point, halvings of dt
-            while k <= n_grid:
-                target = t_end if k == n_grid else k * dt
-                t_new, h, reaches = trial_step(t, target, dt / 2.0 ** level)
-                if stats.steps_accepted + stats.steps_rejected >= P["max_steps"]:
-                    raise IntegrationError(self.method, t, h,
-                                           f"step budget max_steps = {P['max_steps']} "
-                                           "exhausted (accepted + rejected steps)")
-                new, reason = self._attempt(core, st, a, t_new, h, qg, vg, comm, stats)
+            qg, vg = q0, v0                                  # work Vecs for the guesses
+            while not ctrl.done:
+                t_new, h = ctrl.trial()
+                new, reason = self._attempt(core, st, a, t_new, h, qg, vg, stats)
                 if new is None:                              # rejected: retry with h/2
-                    stats.steps_rejected += 1
-                    while dt / 2.0 ** level > 0.5 * h * (1.0 + 1e-6):   # h clipped: ≤ h/2
-                        level += 1
-                    if level > P["max_halvings"] or h <= h_min * (1.0 + 1e-6):
-                        raise IntegrationError(
-                            self.method, t, h,
-                            f"{reason}; step rejected, no halving below dt/2^{P['max_halvings']}"
-                            f" = {h_min:.3g} s left (max_halvings = {P['max_halvings']})")
+                    ctrl.reject(reason)
                     continue
-                st_new, a_new = new
-                _destroy(st)
-                st, t, a = st_new, t_new, a_new
-                stats.steps_accepted += 1
-                level = max(level - 1, 0)                    # back toward the nominal dt
-                k += int(reaches)
+                st_new, a = new
+                core.release(st)
+                st = st_new
+                ctrl.accept()
                 self.state = st
-                observer(t, st.q, st.qdot)
+                observer(ctrl.t, st.q, st.qdot)
         finally:
-            for o in (q0, v0, qg, vg):
-                if o is not None:
-                    o.destroy()
-            if st is not None:
-                _destroy(st)
+            stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
+            for o in (q0, v0):
+                o.destroy()
+            core.release(st)
             stats.inner_loop_calls = core.calls
             stats.repartitions = core.repartitions
             stats.newton_iterations = core.newton_iterations
+            stats.factorizations = core.factorizations
             core.destroy()
-        stats.t_final = t
+        stats.t_final = ctrl.t
 
-    def _attempt(self, core, st, a, t_new, h, qg, vg, comm, stats):
+    def _attempt(self, core, st, a, t_new, h, qg, vg, stats):
         """One HHT step from the accepted state ``st`` to t_new = t + h (collective). Returns
         ((new state, a_{n+1}), "") if accepted, (None, reason) if rejected."""
         from .tlismni_core import TLISMNIError
 
-        P = self.parameters
+        s = self.settings
         lo, _ = st.q.getOwnershipRange()
         n_loc = a.size
         holder = []                                   # the last inner-loop state
@@ -277,34 +227,19 @@ class TLISMNIHHT(Integrator):
             new = core.consistent_state(t_new, qg, vg)
             stats.outer_iterations += 1
             while holder:
-                _destroy(holder.pop())
+                core.release(holder.pop())
             holder.append(new)
             ind = core.independent
             return new.qddot.getArray(readonly=True), ind[(ind >= lo) & (ind < lo + n_loc)] - lo
 
-        def reduce_max(x):
-            out = np.empty_like(x)
-            comm.Allreduce(x, out, op=_max())
-            return out
-
         arr = [x.getArray(readonly=True).copy() for x in (st.q, st.qdot, st.qddot)]
         try:
-            res = hht_step(arr[0], arr[1], a, arr[2], h, P["alpha"], evaluate, P["n_it"],
-                           P["outer_tol"], reduce_max)
+            res = hht_step(arr[0], arr[1], a, arr[2], h, s.alpha, evaluate, s.n_it,
+                           s.outer_tol, self.coll.max_array)
         except TLISMNIError as exc:
             res = StepResult(a, False, 0, np.nan, f"inner loop: {exc}")
         if res.converged:
             return (holder.pop(), res.a), ""
         while holder:
-            _destroy(holder.pop())
+            core.release(holder.pop())
         return None, res.reason
-
-
-def _destroy(st):
-    for o in (st.q, st.qdot, st.qddot, st.lam):
-        o.destroy()
-
-
-def _max():
-    from mpi4py import MPI
-    return MPI.MAX

@@ -42,6 +42,13 @@ def validate(tree: dict, sections: tuple[Section, ...] = SECTIONS) -> dict:
     return root
 
 
+def validate_table(table: Table, raw: dict, path: str) -> dict:
+    """Validate one table on its own (defaults filled in, values converted and checked), e.g.
+    an ``[integrator]`` table handed to an integrator directly. Tables whose defaults are
+    computed from the rest of the scene are not supported here."""
+    return _table(table, raw, path, {})
+
+
 # ----------------------------------------------------------- dimension pass
 def _dimensions(sections, root: dict) -> None:
     """All bodies share one spatial dimension, and every space vector has it."""
