@@ -6,7 +6,7 @@ Example::
     scene = load_scene("examples/cantilever_static.toml", ["bodies.beam.elements=20"])
     scene.data["bodies"]["beam"]["elements"]     # -> 20
 
-The schema lives in ``schema.py`` (as data), the checker in ``validate.py``;
+The schema lives in the ``schema`` package (as data, one module per section), the checker in ``validate.py``;
 ``docs/scene.md`` is generated from the schema by ``python -m ancf_petsc.scene.docs``.
 """
 

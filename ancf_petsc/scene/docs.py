@@ -1,6 +1,6 @@
 """Render the scene schema as Markdown (the source of ``docs/scene.md``).
 
-Regenerate the documentation after changing ``schema.py``::
+Regenerate the documentation after changing the ``schema`` package::
 
     python -m ancf_petsc.scene.docs > docs/scene.md
 """
@@ -63,7 +63,7 @@ A scene is a [TOML](https://toml.io) file that declares everything a run needs:
 materials, bodies, constraints, loads, gravity, the integrator, probes and the
 output file. Nothing that a scene does not declare is computed.
 
-This page is generated from the schema (`ancf_petsc/scene/schema.py`) by
+This page is generated from the schema (`ancf_petsc/scene/schema/`) by
 `python -m ancf_petsc.scene.docs > docs/scene.md`; a test keeps the two in step.
 
 ## Example

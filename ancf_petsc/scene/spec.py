@@ -6,7 +6,8 @@ A scene is a TOML tree of *sections*.  Each section holds one *table*
 :class:`Field` s; a table may have a *discriminator* key (``law``,
 ``element``, ``type``, ``method``) whose value selects a :class:`Variant`
 that contributes further fields.  Adding a material law, an element or an
-integrator is therefore one new ``Variant`` entry in ``schema.py``.
+integrator is therefore one new ``Variant`` entry in the section's module
+of the ``schema`` package.
 
 Values are converted by a *kind* (:class:`Kind`) and then tested by an
 optional :class:`Check`; whole-table conditions are :class:`Rule` s.

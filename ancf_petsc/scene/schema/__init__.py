@@ -1,0 +1,66 @@
+"""The scene schema, as data: one table per section, one variant per type.
+
+One module per section: :mod:`.materials`, :mod:`.bodies` (and point masses),
+:mod:`.constraints`, :mod:`.loads` (and gravity, initial velocities),
+:mod:`.integrator`, :mod:`.probes`; ``[scene]`` and ``[output]`` are here.
+To extend the schema (a new material law, element, constraint, load or
+integrator), add a :class:`~..spec.Variant` to the ``variants`` of the
+section's table; the validator, the documentation (``docs/scene.md``,
+regenerated with ``python -m ancf_petsc.scene.docs``) and the tests pick it
+up from here. Node references (counts, node sets, coordinate names) live in
+:mod:`..nodes`.
+"""
+
+from __future__ import annotations
+
+from ..checks import at_least
+from ..kinds import IDENT, INT, STRING
+from ..spec import Computed, Field, Section, Table
+from .bodies import BODY, POINT_MASS
+from .constraints import CONSTRAINT, JOINT_TYPES
+from .integrator import CONSTRAINED_METHODS, INTEGRATOR
+from .loads import GRAVITY, INITIAL_VELOCITY, LOAD
+from .materials import MATERIAL
+from .probes import PROBE
+
+# ------------------------------------------------------------------- [scene]
+SCENE = Table(fields=(
+    Field("name", IDENT, "Name of the scene; names the default output file."),
+    Field("description", STRING, "Free text describing the scene.", default=""),
+))
+
+# ----------------------------------------------------------------- [output]
+OUTPUT = Table(fields=(
+    Field("file", STRING, "HDF5 result file.",
+          default=Computed(lambda root: f"results/{root['scene']['name']}.h5",
+                           "results/<scene.name>.h5")),
+    Field("every", INT, "Record probes every N accepted steps.", default=1,
+          check=at_least(1)),
+))
+
+# ---------------------------------------------------------------- sections
+SECTIONS: tuple[Section, ...] = (
+    Section("scene", "table", SCENE, "Identification of the scene."),
+    Section("materials", "map", MATERIAL, "Materials, keyed by name (needed by every ANCF "
+            "body; a scene of rigid bodies only may omit them).", if_absent="empty"),
+    Section("bodies", "map", BODY, "Flexible (ANCF) and rigid bodies, keyed by name (at "
+            "least one)."),
+    Section("constraints", "array", CONSTRAINT, "Constraints: clamps are eliminated from "
+            "the unknowns; joints (" + ", ".join(JOINT_TYPES) + ") and the rigidity of rigid "
+            "bodies are constraint equations, solved by a constraint-aware integrator ("
+            + ", ".join(CONSTRAINED_METHODS) + ").", if_absent="empty"),
+    Section("loads", "array", LOAD, "External loads.", if_absent="empty"),
+    Section("point_masses", "array", POINT_MASS, "Particles attached to nodes (mass on the "
+            "node's position coordinates; gravity acts on them when declared).",
+            if_absent="empty"),
+    Section("initial_velocities", "array", INITIAL_VELOCITY, "Initial velocities (default: "
+            "the system starts at rest).", if_absent="empty"),
+    Section("gravity", "table", GRAVITY, "Gravity; the table's presence declares gravity "
+            "(absent: no gravity, and no `gravity` key in the data).", if_absent="omit"),
+    Section("integrator", "table", INTEGRATOR, "Time integration or static solution."),
+    Section("probes", "array", PROBE, "Recorded quantities.", if_absent="empty"),
+    Section("output", "table", OUTPUT, "Result file.", if_absent="defaults"),
+)
+"""Top-level sections, in validation order (``scene`` first: defaults use it)."""
+
+__all__ = ["SECTIONS", "JOINT_TYPES", "CONSTRAINED_METHODS"]
