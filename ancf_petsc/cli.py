@@ -139,8 +139,10 @@ def modes(args, petsc_args) -> int:
     model = build_model(scene, comm)
     x, _ = model.initial_state()
     if args.at == "static":
-        settings = dict(scene.data["integrator"], method="static")
-        settings.pop("rho_infinity", None)
+        from .scene.schema import INTEGRATOR
+        common = {f.key for f in INTEGRATOR.fields}
+        settings = {k: v for k, v in scene.data["integrator"].items() if k in common}
+        settings["method"] = "static"
         keep = {}
         try:
             make_integrator(model, settings).run(lambda t, X, V=None: keep.update(x=X.copy()))

@@ -68,9 +68,10 @@ class AugmentedAlgebra:
         self._k17_vals = np.zeros(mi.size + d.size + 2 * ci.size)
         self._k17_vals[:mi.size] = model.mass.values
         self._k18_vals = np.zeros(d.size + 2 * ci.size)
-        # eqs. 18/19 have zero pivots on the P_i block: MUMPS (pivoting) at any size
+        # MUMPS (pivoting) at any size: eqs. 18/19 have zero pivots on the P_i block, and
+        # eq. 17 is solved here when M may be singular (a flat rigid body)
         self.solver18 = DirectSolver(self.K18, prefix + "pos_", N, solver="mumps")
-        self.solver17 = DirectSolver(self.K17, prefix + "acc_", N)
+        self.solver17 = DirectSolver(self.K17, prefix + "acc_", N, solver="mumps")
         self._rhs = PETSc.Vec().createMPI((nloc, N), comm=comm)
         self._sol = self._rhs.duplicate()
         self._k17_at = self._k18_at = None

@@ -5,7 +5,8 @@ An integrator is constructed from a :class:`~ancf_petsc.model.Model` and the sce
 :meth:`Integrator.run`, which calls ``observer(t, x, v)`` (v is None for the static solver)
 at t = 0 and after every accepted step on every rank, and returns :class:`RunStats`.
 An exception raised by the observer (e.g. a request to stop) ends the run and propagates
-unchanged. The methods are registered in :data:`ancf_petsc.integrators.METHODS`.
+unchanged. The scene's ``petsc_options`` are in PETSc's options database, under the
+integrator's prefix, for the whole run. The methods are registered in :data:`ancf_petsc.integrators.METHODS`.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 
 from .collectives import Collectives
 from .settings import method_settings
+from .solvers import scoped_options
 
 
 class IntegrationError(RuntimeError):
@@ -92,7 +94,10 @@ class Integrator(ABC):
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
         observe = _StepSizes(observer or (lambda t, x, v=None: None))
         try:
-            self._run(observe, stats)
+            # the scene's petsc_options stay in the database for the whole run: solvers read
+            # them at set-up and at every (re)factorization
+            with scoped_options(self.prefix, self.settings.petsc_options):
+                self._run(observe, stats)
         finally:
             if observe.h_max > 0.0:
                 stats.step_size_min, stats.step_size_max = observe.h_min, observe.h_max

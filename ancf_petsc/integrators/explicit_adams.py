@@ -57,7 +57,7 @@ from .base import IntegrationError, Integrator, RunStats
 from .de_adams import DEAdams, DEAdamsError
 from .settings import Settings, method_settings
 from .state_space import TLISMNIStateSpace
-from .step_control import StepController
+from .step_control import StepController, first_step
 
 
 class _NonFinite(RuntimeError):
@@ -81,16 +81,19 @@ class ExplicitAdams(Integrator):
         from .tlismni_core import TLISMNIError
 
         s, P = self.settings, self.parameters
-        ctrl = StepController(self.method, s.t_end, s.dt, grid=False, max_steps=s.max_steps,
-                              dt_min=s.dt_min, dt_max=P["dt_max"])
         ss = TLISMNIStateSpace(self.model, s, self.prefix, cond_max=s.cond_max)
         self.state_space = ss
-        solver = None
+        solver = ctrl = None
         try:
             y, f = self._evaluate(ss, 0.0, ss.initial())
+            n = ss.n
+            self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
+                                                 y[:n][ss.positions], f[n:][ss.positions])
+            ctrl = StepController(self.method, s.t_end, self.first_step, grid=False,
+                                  max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
             ss.observe(observer, 0.0, y)
             solver = DEAdams(y.size, s.tol, self._norm, s.max_order)
-            solver.start(0.0, y, f, s.dt)
+            solver.start(0.0, y, f, self.first_step)
             stats.stiffness_history.append([0.0, 0, 0])
             while not ctrl.done:
                 _, h = ctrl.trial(solver.h)
@@ -106,11 +109,14 @@ class ExplicitAdams(Integrator):
                 ss.observe(observer, ctrl.t, solver.y)
                 self._record_stiffness(stats, res)
         except TLISMNIError as exc:
-            raise IntegrationError(self.method, ctrl.t, ctrl.h, f"inner loop: {exc}") from None
+            t, h = (ctrl.t, ctrl.h) if ctrl else (0.0, s.dt or 0.0)
+            raise IntegrationError(self.method, t, h, f"inner loop: {exc}") from None
         except (_NonFinite, DEAdamsError) as exc:
-            raise IntegrationError(self.method, ctrl.t, ctrl.h, str(exc)) from None
+            t, h = (ctrl.t, ctrl.h) if ctrl else (0.0, s.dt or 0.0)
+            raise IntegrationError(self.method, t, h, str(exc)) from None
         finally:
-            stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
+            if ctrl is not None:
+                stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
             ss.fill_stats(stats)
             ss.destroy()
         stats.outer_iterations = solver.n_corrections

@@ -44,5 +44,7 @@ def method_settings(table) -> Settings:
     """Validated, typed settings of an ``[integrator]`` table (a dict or Settings)."""
     if isinstance(table, Settings):
         return table
-    data = validate_table(INTEGRATOR, dict(table), "integrator")
+    # a validated table holds None for an optional key that was not given: leave it out
+    data = validate_table(INTEGRATOR, {k: v for k, v in dict(table).items() if v is not None},
+                          "integrator")
     return settings_class(data["method"])(**data)

@@ -85,12 +85,8 @@ def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None):
     pc.setType(PETSc.PC.Type.LU)
     solver = solver or solver_type_for(ksp.getComm(), n_global)
     pc.setFactorSolverType(solver)
-    prefix = ksp.getOptionsPrefix() or ""
-    opts = PETSc.Options()
     if solver == "petsc":
         pc.setFactorOrdering(PETSc.Mat.OrderingType.NATURAL)
-    elif not opts.hasName(prefix + "mat_mumps_icntl_14"):
-        opts[prefix + "mat_mumps_icntl_14"] = str(MUMPS_WORKSPACE)
 
 
 def configure_snes(snes: PETSc.SNES, settings, n_global: int):
@@ -140,6 +136,22 @@ class DirectSolver:
         self.factorizations = 0
         self.failure = ""
         self._state = None
+        self.workspace = None
+        self._user_workspace = PETSc.Options().hasName(prefix + "mat_mumps_icntl_14")
+        self._set_workspace(MUMPS_WORKSPACE)
+
+    @property
+    def solver_type(self) -> str:
+        return self.ksp.getPC().getFactorSolverType()
+
+    def _set_workspace(self, percent: int):
+        """MUMPS's workspace relaxation ICNTL(14), unless the user gave one."""
+        if self.solver_type != "mumps" or self._user_workspace:
+            return
+        pc = self.ksp.getPC()
+        pc.setFactorSetUpSolverType()
+        pc.getFactorMatrix().setMumpsIcntl(14, int(percent))
+        self.workspace = int(percent)
 
     def factored(self) -> bool:
         """Factor A if it changed since the last factorization; True on success (collective)."""
@@ -167,15 +179,16 @@ class DirectSolver:
         return False
 
     def _grow_workspace(self) -> bool:
-        opts = PETSc.Options()
-        key = self.prefix + "mat_mumps_icntl_14"
-        cur = int(opts.getInt(key, MUMPS_WORKSPACE))
-        if cur >= MUMPS_WORKSPACE_MAX:
+        """A fresh factorization with twice the workspace relaxation (collective)."""
+        if self.workspace is None or self.workspace >= MUMPS_WORKSPACE_MAX:
             return False
-        opts[key] = str(min(2 * cur, MUMPS_WORKSPACE_MAX))
+        new = min(2 * self.workspace, MUMPS_WORKSPACE_MAX)
         self.ksp.reset()
         self.ksp.setOperators(self.A)
         self.ksp.setFromOptions()
+        self._set_workspace(new)
+        PETSc.Sys.Print(f"{self.prefix}: MUMPS workspace too small ({self.failure}); retrying "
+                        f"with ICNTL(14) = {new}", comm=self.comm)
         return True
 
     def solve(self, b: PETSc.Vec, x: PETSc.Vec) -> bool:

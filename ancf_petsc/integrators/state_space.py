@@ -36,6 +36,8 @@ class TLISMNIStateSpace:
         self.state = None
         self.evaluations = 0
         self._mask_key = None
+        from .index3 import position_mask
+        self.positions = position_mask(model)          # node positions among the q entries
 
     # ----------------------------------------------------------------- evaluation
     def evaluate(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

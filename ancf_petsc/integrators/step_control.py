@@ -25,7 +25,7 @@ import math
 
 from .base import IntegrationError
 
-__all__ = ["StepController", "grid_steps", "trial_step"]
+__all__ = ["StepController", "grid_steps", "trial_step", "first_step"]
 
 SNAP_GRID = 1e-6        # a grid step ending within 1e-6 h of its grid point lands on it
 STRETCH_FREE = 1e-3     # a free step ending within 0.1 % of t_end is stretched to end there
@@ -34,6 +34,21 @@ STRETCH_FREE = 1e-3     # a free step ending within 0.1 % of t_end is stretched 
 def grid_steps(t_end: float, dt: float) -> int:
     """Number of grid intervals: t_k = k·dt for k < n, t_n = t_end, every one ≤ dt."""
     return max(1, math.ceil(t_end / dt - 1e-9))
+
+
+def first_step(coll, t_end: float, dt_max: float | None, tol: float, x, a) -> float:
+    """The first step of a variable-step method from the initial positions ``x`` and their
+    accelerations ``a`` (owned arrays): h = min(t_end/10, dt_max, 0.5 sqrt(2 tol max(1, |x_i|)
+    / |a_i|)), the step whose first-order position error h² |a_i| / 2 is a quarter of the
+    tolerance (t_end/10 when nothing accelerates). Collective (an exact maximum)."""
+    import numpy as np
+
+    ratio = np.abs(np.asarray(a)) / np.maximum(1.0, np.abs(np.asarray(x)))
+    r = coll.max(float(ratio.max(initial=0.0)))
+    h = t_end / 10.0 if dt_max is None else min(t_end / 10.0, dt_max)
+    if r > 0.0:
+        h = min(h, 0.5 * math.sqrt(2.0 * tol / r))
+    return h
 
 
 def trial_step(t: float, target: float, h: float, snap: float = SNAP_GRID):

@@ -50,7 +50,7 @@ import numpy as np
 from .adams_weights import bashforth, moulton
 from .base import IntegrationError, Integrator, RunStats
 from .state_space import TLISMNIStateSpace
-from .step_control import StepController
+from .step_control import StepController, first_step
 from .stiffness import StiffnessDetector
 
 ORDER = 3
@@ -83,17 +83,23 @@ class TLISMNIAdams(Integrator):
         s, P = self.settings, self.parameters
         ss = TLISMNIStateSpace(self.model, s, self.prefix, s.cond_max)
         self.state_space = ss
+        self.outer_newton = None
+        if s.outer == "newton":
+            from .newton_outer import OuterNewton
+            self.outer_newton = OuterNewton(ss.core, self.prefix)
         n = ss.n
         det = StiffnessDetector(2 * n, n, s.eta, s.stiff_steps, s.s_guard, s.stiff_repeats,
                                 allmax=ss.allmax, allany=self.coll.any)
         self.detector = det
         log = {"t": [], "h": [], "error": [], "outer": [], "flag": [], "stiff": []}
         self.step_log = log
-        ctrl = StepController(self.method, s.t_end, s.dt, grid=s.fixed_step,
-                              max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
-        t = 0.0
+        t, ctrl = 0.0, None
         try:
             y, f = ss.evaluate(0.0, ss.initial())
+            self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
+                                                 y[:n][ss.positions], f[n:][ss.positions])
+            ctrl = StepController(self.method, s.t_end, self.first_step, grid=s.fixed_step,
+                                  max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
             ss.observe(observer, 0.0, y)
             times, derivs = deque([0.0], maxlen=ORDER), deque([f], maxlen=ORDER)
             stats.stiffness_history.append([0.0, 0, 0])
@@ -142,10 +148,14 @@ class TLISMNIAdams(Integrator):
                     log[k].append(v)
                 ss.observe(observer, t, y)
         except TLISMNIError as exc:             # at t = 0: no consistent initial state
-            raise IntegrationError(self.method, t, ctrl.h, f"inner loop: {exc}") from None
+            raise IntegrationError(self.method, t, s.dt or 0.0, f"inner loop: {exc}") from None
         finally:
-            stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
+            if ctrl is not None:
+                stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
             ss.fill_stats(stats)
+            if self.outer_newton is not None:
+                stats.factorizations += self.outer_newton.factorizations
+                self.outer_newton.destroy()
         stats.t_final = ctrl.t
         self._final = y
         ss.destroy()
@@ -166,8 +176,16 @@ class TLISMNIAdams(Integrator):
             raise _Rejected("non-finite predictor evaluation", 0.5)
         past = y_n + _combine(gamma[:-1], list(derivs)[len(derivs) - (q - 1):])
         y_prev, converged, change = y_pr, False, np.inf
+        g0, n = gamma[-1], ss.n
+        newton = self.outer_newton
+        if newton is not None:                # Newton on q̇ with q = p_q + γ₀ q̇ (newton_outer)
+            newton.new_step()
+            v = past[n:] + g0 * f_k[n:]
         for k in range(1, s.n_it + 1):
-            y_k, f_k = ss.evaluate(t_new, past + gamma[-1] * f_k)
+            if newton is None:
+                y_k, f_k = ss.evaluate(t_new, past + g0 * f_k)
+            else:
+                y_k, f_k = ss.evaluate(t_new, np.concatenate([past[:n] + g0 * v, v]))
             stats.outer_iterations += 1
             if not ss.all_finite(y_k, f_k):
                 raise _Rejected(f"non-finite corrector evaluation (outer iteration {k})", 0.5)
@@ -176,6 +194,13 @@ class TLISMNIAdams(Integrator):
             if change <= outer_tol:
                 converged = True
                 break
+            if newton is not None:
+                g = y_k[n:] - past[n:] - g0 * f_k[n:]
+                g_norm = self.coll.max(float(np.abs(g[conv_mask[n:]]).max(initial=0.0)))
+                try:
+                    v = y_k[n:] + newton.correction(ss.state, g, g_norm, 1.0 / g0 ** 2, 1.0 / g0)
+                except np.linalg.LinAlgError as exc:
+                    raise _Rejected(f"outer Newton: {exc}", 0.5) from None
         if not converged:
             raise _Rejected(f"outer loop did not converge in n_it = {s.n_it} iterations "
                             f"(last change {change:.3e} > outer_tol {outer_tol:.3g})", 0.5)

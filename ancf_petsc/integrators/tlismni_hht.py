@@ -123,15 +123,18 @@ def _no_reduce(x):
     return x
 
 
-def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce):
-    """One HHT-α step by the outer fixed-point iteration on the accelerations.
+def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce,
+             newton=None):
+    """One HHT-α step by the outer iteration on the accelerations.
 
     ``q, v, a, acc``: arrays of q_n, q̇_n, a_n, ã_n (the local entries on this rank).
     ``evaluate(k, q_guess, v_guess) -> (ã, ind)``: the physical acceleration at t_{n+1} for
     the Newmark guess of outer iteration k (the inner loop) and the indices of the entries
     entering the convergence test (None: all). ``reduce_max``: element-wise maximum over the
-    ranks of a small array (identity serially). Pure apart from ``evaluate``; collective if
-    ``evaluate`` and ``reduce_max`` are.
+    ranks of a small array (identity serially). ``newton``: None for the paper's fixed-point
+    iteration a ← (1 + α) ã(a) − α ã_n, or ``newton(k, g, |g|) -> δa``, the Newton
+    correction of a for the residual g = a − [(1 + α) ã(a) − α ã_n] (:mod:`.newton_outer`).
+    Pure apart from ``evaluate`` and ``newton``; collective if they and ``reduce_max`` are.
     """
     beta, gamma = hht_parameters(alpha)
     a_new = np.array(a, dtype=float, copy=True)                      # predictor a⁰ = a_n
@@ -148,9 +151,10 @@ def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce)
         if bad or not (np.isfinite(d) and np.isfinite(amax)):
             return StepResult(a_next, False, k + 1, np.nan,
                               "non-finite (NaN/Inf) accelerations in the outer loop")
-        a_new, change = a_next, float(d)
+        change = float(d)
         if d <= tol * max(1.0, amax):
-            return StepResult(a_new, True, k + 1, change)
+            return StepResult(a_next, True, k + 1, change)
+        a_new = a_next if newton is None else a_new + newton(k, a_new - a_next, change)
     return StepResult(a_new, False, n_it, change,
                       f"outer loop (HHT accelerations) did not converge in n_it = {n_it} "
                       f"iterations: last change {change:.3e} (outer_tol {tol:g})")
@@ -176,6 +180,7 @@ class TLISMNIHHT(Integrator):
         self.core = core
         q0, v0 = m.initial_state()
         st = None
+        self.outer_newton = None
         try:
             try:
                 st = core.consistent_state(0.0, q0, v0)
@@ -183,6 +188,9 @@ class TLISMNIHHT(Integrator):
                 raise IntegrationError(self.method, 0.0, s.dt,
                                        f"inner loop (initial state): {exc}") from None
             self.state = st
+            if s.outer == "newton":
+                from .newton_outer import OuterNewton
+                self.outer_newton = OuterNewton(core, self.prefix)
             observer(0.0, st.q, st.qdot)
             a = st.qddot.getArray(readonly=True).copy()     # algorithmic a_0 = ã_0
             qg, vg = q0, v0                                  # work Vecs for the guesses
@@ -207,6 +215,9 @@ class TLISMNIHHT(Integrator):
             stats.repartitions = core.repartitions
             stats.newton_iterations = core.newton_iterations
             stats.factorizations = core.factorizations
+            if self.outer_newton is not None:
+                stats.factorizations += self.outer_newton.factorizations
+                self.outer_newton.destroy()
             core.destroy()
         stats.t_final = ctrl.t
 
@@ -232,12 +243,23 @@ class TLISMNIHHT(Integrator):
             ind = core.independent
             return new.qddot.getArray(readonly=True), ind[(ind >= lo) & (ind < lo + n_loc)] - lo
 
+        newton = None
+        if self.outer_newton is not None:
+            beta, gamma = self.parameters["beta"], self.parameters["gamma"]
+            c_a, c_v = 1.0 / ((1.0 + s.alpha) * beta * h * h), gamma / (beta * h)
+            self.outer_newton.new_step()
+
+            def newton(k, g, g_norm):
+                return self.outer_newton.correction(holder[-1], g, g_norm, c_a, c_v)
+
         arr = [x.getArray(readonly=True).copy() for x in (st.q, st.qdot, st.qddot)]
         try:
             res = hht_step(arr[0], arr[1], a, arr[2], h, s.alpha, evaluate, s.n_it,
-                           s.outer_tol, self.coll.max_array)
+                           s.outer_tol, self.coll.max_array, newton)
         except TLISMNIError as exc:
             res = StepResult(a, False, 0, np.nan, f"inner loop: {exc}")
+        except np.linalg.LinAlgError as exc:
+            res = StepResult(a, False, 0, np.nan, f"outer Newton: {exc}")
         if res.converged:
             return (holder.pop(), res.a), ""
         while holder:

@@ -76,7 +76,7 @@ def not_greater_than(key: str, bound: str) -> Rule:
     """``table[key] <= table[bound]``."""
 
     def fn(table, path):
-        if table[key] > table[bound]:
+        if table[key] is not None and table[bound] is not None and table[key] > table[bound]:
             raise SceneError(f"{path}.{key}", f"must be <= {bound} "
                              f"(got {key} = {table[key]!r}, {bound} = {table[bound]!r})")
     return Rule(f"`{key}` <= `{bound}`", fn)

@@ -2,30 +2,67 @@
 
 from __future__ import annotations
 
-from ..checks import POSITIVE, at_least, between, in_range, not_greater_than, one_of
+from ..checks import POSITIVE, Rule, at_least, between, in_range, not_greater_than, one_of
+from ..errors import SceneError
 from ..kinds import BOOL, FLOAT, INT, OPTIONS, STRING
 from ..spec import OPTIONAL, Field, Table, Variant
 
-ADAPTIVE_STEP_FIELDS = (
+def _fixed_step(table: dict) -> bool:
+    m = table["method"]
+    return (m in ("static", "kinematic", "tlismni_hht")
+            or (m == "tlismni_adams" and table.get("fixed_step"))
+            or (m == "ts_alpha" and table.get("tol") is None))
+
+
+def _dt_required(table: dict, path: str) -> None:
+    if table["dt"] is None and _fixed_step(table):
+        raise SceneError(f"{path}.dt", "missing required key (the step of a fixed-step method"
+                         + (": give `tol` for variable steps" if table["method"] == "ts_alpha"
+                            else "") + ")")
+
+
+STEP_LIMIT_FIELDS = (
     Field("dt_max", FLOAT, "Largest step (default t_end).", unit="s", default=OPTIONAL,
           check=POSITIVE),
     Field("dt_min", FLOAT, "Smallest step before the run fails.", unit="s", default=1e-14,
           check=POSITIVE),
-    Field("max_steps", INT, "Step budget (accepted and rejected).", default=10_000_000,
-          check=at_least(1)),
+)
+"""Step limits of the variable-step methods."""
+
+ADAPTIVE_STEP_FIELDS = STEP_LIMIT_FIELDS + (
     Field("cond_max", FLOAT, "Re-select the independent coordinates when the 1-norm "
           "condition estimate of the dependent constraint Jacobian block exceeds it.",
           default=5.0, check=at_least(1.0)),
 )
 """Step control and partitioning keys of the variable-step TLISMNI-based methods."""
 
+
+def max_halvings_field(default: int = 10) -> Field:
+    return Field("max_halvings", INT, "Halvings of dt allowed when a step is rejected "
+                 "(outer loop or Newton not converged, inner-loop failure, NaN); the "
+                 "smallest step is dt/2^max_halvings, and every accepted sub-step doubles the "
+                 "step back toward dt. 0: no retries.", default=default, check=at_least(0))
+
+
+OUTER_FIELD = Field(
+    "outer", STRING, "Outer-loop iteration: 'functional' (the paper's: fixed-point iteration "
+    "with the constant mass matrix, no force differentiation; it converges only for steps "
+    "h below about 1/omega_max) or 'newton' (Newton with the analytic tangent on the "
+    "independent coordinates, constraints eliminated by the augmented system "
+    "[[M_hat, C_q^T], [C_q, 0]]; not bounded by omega_max).", default="functional",
+    check=one_of("functional", "newton"))
+
 INTEGRATOR = Table(
     fields=(
         Field("method", STRING, "Solution method (selects the keys below)."),
         Field("t_end", FLOAT, "Final time (for static: end of the load-stepping ramp time).",
               unit="s", check=POSITIVE),
-        Field("dt", FLOAT, "Time step (initial step for adaptive methods; load step for "
-                           "static).", unit="s", check=POSITIVE),
+        Field("dt", FLOAT, "Time step (load step for static; the first step of the "
+                           "variable-step methods, which estimate it from the initial "
+                           "accelerations when it is not given: h = min(t_end/10, dt_max, "
+                           "0.5 sqrt(2 tol max(1, |x_i|) / |a_i|)) over the positions x_i and "
+                           "their accelerations a_i).", unit="s", default=OPTIONAL,
+              check=POSITIVE),
         Field("newton_rtol", FLOAT, "Relative residual tolerance of Newton iterations.",
               default=1e-10, check=POSITIVE),
         Field("newton_atol", FLOAT, "Absolute residual tolerance of Newton iterations.",
@@ -36,14 +73,20 @@ INTEGRATOR = Table(
               default=1e-12, check=POSITIVE),
         Field("newton_max_it", INT, "Maximum Newton iterations per solve.", default=25,
               check=at_least(1)),
+        Field("max_steps", INT, "Step budget: accepted plus rejected steps (load steps for "
+              "static); a run that would need more stops with an error naming it.",
+              default=10_000_000, check=at_least(1)),
         Field("petsc_options", OPTIONS, "PETSc options (name without '-' -> value), set "
-                                        "under the integrator's options prefix.",
+                                        "under the integrator's options prefix for the whole "
+                                        "run (every solver reads them).",
               default={}),
     ),
     discriminator="method",
     variants={
         "static": Variant("Static equilibrium with PETSc SNES, stepping the loads along "
-                          "their ramps at t = dt, 2 dt, ..., t_end."),
+                          "their ramps at t = dt, 2 dt, ..., t_end (a load step whose Newton "
+                          "iteration fails is retried with halved increments).",
+                          fields=(max_halvings_field(10),)),
         "kinematic": Variant(
             "Kinematic analysis of a fully constrained, driven mechanism (0 degrees of "
             "freedom: as many independent constraint equations as free coordinates): at "
@@ -73,12 +116,8 @@ INTEGRATOR = Table(
                           "1-norm condition estimate of the dependent constraint Jacobian "
                           "block exceeds it (keeps the outer loop contractive).",
                           default=5.0, check=at_least(1.0)),
-                    Field("max_halvings", INT, "Halvings of dt allowed when a step is rejected "
-                          "(outer loop not converged in n_it, inner-loop failure, NaN); the "
-                          "smallest step is dt/2^max_halvings. 0: no retries.", default=10,
-                          check=at_least(0)),
-                    Field("max_steps", INT, "Step budget (accepted and rejected).",
-                          default=10_000_000, check=at_least(1)))),
+                    max_halvings_field(10),
+                    OUTER_FIELD)),
         "tlismni_adams": Variant(
             "TLISMNI/Adams (paper sections 6.3 and 7): constant third order, variable step. "
             "Adams-Bashforth predictor and Adams-Moulton corrector (variable-step "
@@ -121,6 +160,7 @@ INTEGRATOR = Table(
                           "derivative is below s_guard times the largest of its kind "
                           "(coordinate rates or accelerations) is not tested.",
                           default=1e-6, check=between(0.0, 1.0)),
+                    OUTER_FIELD,
                     ) + ADAPTIVE_STEP_FIELDS),
         "explicit_adams": Variant(
             "Explicit variable-order (1 to max_order), variable-step Adams PECE in divided-"
@@ -136,11 +176,40 @@ INTEGRATOR = Table(
                     ) + ADAPTIVE_STEP_FIELDS),
         "ts_alpha": Variant(
             "PETSc TS ALPHA2 (generalized-alpha for second-order systems) with Newton "
-            "and the analytic tangent.",
+            "and the analytic tangent; constraints as an index-3 DAE enforced at the end of "
+            "each step. Fixed step dt without `tol` (a step whose Newton iteration fails is "
+            "retried with halved steps on the grid), error-controlled with `tol` (dt is then "
+            "the first step).",
             fields=(Field("rho_infinity", FLOAT, "Spectral radius at infinite frequency "
-                          "(1: no numerical damping).", default=1.0, check=between(0, 1)),)),
+                          "(1: no numerical damping).", default=1.0, check=between(0, 1)),
+                    Field("tol", FLOAT, "Local error tolerance: variable steps when given. "
+                          "The error estimate is ALPHA2's (second backward difference of the "
+                          "solution over the last three steps, TSEvaluateWLTE_Alpha), measured "
+                          "as max_i |e_i| / (tol max(1, |x_i|)) over the entries chosen by "
+                          "`error_norm`; a step is accepted when this is at most 1 and the next "
+                          "step is h 0.9 (1/err)^(1/2), within [0.2 h, 2 h].", unit="m",
+                          default=OPTIONAL, check=POSITIVE),
+                    Field("error_norm", STRING, "Entries in the error estimate (with `tol`): "
+                          "'positions' (the position vectors r of the nodes, in m) or 'petsc' "
+                          "(PETSc's TSAdapt 'basic' on every coordinate and its velocity, "
+                          "atol = rtol = tol; the -ts_adapt_* options apply).",
+                          default="positions", check=one_of("positions", "petsc")),
+                    ) + STEP_LIMIT_FIELDS + (
+                    Field("max_rejections", INT, "Consecutive rejected attempts of one step "
+                          "before the run fails (PETSc's -ts_max_step_rejections); after a "
+                          "Newton failure the step is retried 4 times shorter "
+                          "(-ts_adapt_scale_solve_failed) and grows back afterwards.",
+                          default=10, check=at_least(0)),
+                    Field("jacobian_lag", INT, "Newton's Jacobian is rebuilt every "
+                          "jacobian_lag-th iteration, counted across steps (PETSc's "
+                          "-snes_lag_jacobian with -snes_lag_jacobian_persists): 1 is full "
+                          "Newton, larger values are modified Newton (fewer tangents and "
+                          "factorizations, more iterations).", default=1, check=at_least(1)),
+                    )),
     },
-    rules=(not_greater_than("dt", "t_end"),),
+    rules=(not_greater_than("dt", "t_end"), Rule("`dt` is required by the fixed-step methods "
+           "(static, kinematic, tlismni_hht, tlismni_adams with fixed_step, ts_alpha without "
+           "tol)", _dt_required)),
 )
 
 CONSTRAINED_METHODS = ("kinematic", "tlismni_hht", "tlismni_adams", "explicit_adams", "ts_alpha")
