@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from ..constraints.base import AffineConstraint
@@ -170,7 +171,10 @@ class ConstraintSet:
         self.cq_values = np.zeros(self.coo_i.size)
         for o, b in blocks:
             self.cq_values[o:o + b.size] = b
-        self.cq_constant = not self._general
+        # C_q may change somewhere: then every rank advances cq_version at every update (the
+        # same calls on every rank), so caches keyed on it stay collective
+        self.cq_constant = not bool(self.comm.tompi4py().allreduce(bool(self._general),
+                                                                   op=MPI.LOR))
         self.cq_version = 0
         # constant-affine rows: C = B_sub @ sub − g, one product for all of them
         if const_rows:
@@ -264,15 +268,18 @@ class ConstraintSet:
         return C
 
     def update_cq(self, t, qn) -> bool:
-        """Recompute the C_q entries of the non-constant constraints; True if any changed."""
-        if not self._general:
+        """Recompute the C_q entries of the non-constant constraints; True (on every rank)
+        if C_q may have changed on some rank. Call it on every rank."""
+        if self.cq_constant:
             return False
+        self.cq_version += 1
+        if not self._general:
+            return True
         sub = self._sub_all(qn)
         vals = self.cq_values
         for k, o, size in self._general:
             vals[o:o + size] = np.asarray(self.constraints[k].C_q(self._sub(sub, k), t),
                                           float).ravel()
-        self.cq_version += 1
         self._refresh_block()
         return True
 

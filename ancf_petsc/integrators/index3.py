@@ -117,12 +117,18 @@ def _cat(arrays, dtype=np.int64):
 
 
 def position_mask(model) -> np.ndarray:
-    """Boolean mask of the owned free coordinates that are node positions r (not gradients)."""
+    """Boolean mask of the owned free coordinates that locate material points: the position
+    vectors r of the ANCF nodes (not their gradients, which carry the cross-section and
+    strain modes) and every coordinate of a rigid body's reference node (its position and
+    frame vectors: the frame is what moves the body's points)."""
     dm = model.dofmap
+    keep = dm.global_ldofs % dm.dofs_per_node < dm.vdim
+    for name in dm.node_block_names:
+        ld = dm.blocks[name].ldofs
+        keep[ld.ravel()] = True
     owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
     mask = np.zeros(dm.n_owned, dtype=bool)
-    comp = dm.global_ldofs[owned] % dm.dofs_per_node
-    mask[dm.eq_loc[owned] - dm.rstart] = comp < dm.vdim
+    mask[dm.eq_loc[owned] - dm.rstart] = keep[owned]
     return mask
 
 

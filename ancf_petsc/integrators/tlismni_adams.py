@@ -74,7 +74,7 @@ class TLISMNIAdams(Integrator):
     def __init__(self, model, settings, prefix: str = "ancf_"):
         super().__init__(model, settings, prefix)
         s = self.settings
-        self.parameters.update(order=ORDER, outer_tol=s.outer_tol or s.tol / 10.0,
+        self.parameters.update(outer_tol=s.outer_tol or s.tol / 10.0,
                                dt_max=s.dt_max or s.t_end)
 
     def _run(self, observer, stats: RunStats):
@@ -101,7 +101,7 @@ class TLISMNIAdams(Integrator):
             ctrl = StepController(self.method, s.t_end, self.first_step, grid=s.fixed_step,
                                   max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
             ss.observe(observer, 0.0, y)
-            times, derivs = deque([0.0], maxlen=ORDER), deque([f], maxlen=ORDER)
+            times, derivs = deque([0.0], maxlen=3), deque([f], maxlen=3)   # eq. 20 needs 3
             stats.stiffness_history.append([0.0, 0, 0])
             stiff = np.zeros(2 * n, dtype=bool)
             h_cap = np.inf
@@ -137,7 +137,7 @@ class TLISMNIAdams(Integrator):
                 times.append(t)
                 derivs.append(f)
                 h_cap *= CAP_RELAX
-                if s.stiffness_detection and len(derivs) == ORDER:
+                if s.stiffness_detection and len(derivs) == 3:
                     det.update(derivs[2], derivs[1], derivs[0], ss.independent_mask())
                     stiff = det.stiff()
                 n_stiff = self.coll.count(int(stiff.sum()))
@@ -165,8 +165,8 @@ class TLISMNIAdams(Integrator):
         raises _Rejected. Collective."""
         s = self.settings
         outer_tol = self.parameters["outer_tol"]
-        p = len(times)                                   # predictor order 1, 2, 3
-        q = min(p + 1, ORDER)                            # corrector order 2, 3, 3
+        p = min(len(times), s.order)                     # predictor order 1, 2, (3)
+        q = min(p + 1, s.order)                          # corrector order 2, (3, 3)
         beta = bashforth(times, h, p)
         gamma = moulton(times, h, q)
         t_new = t + h
@@ -198,7 +198,7 @@ class TLISMNIAdams(Integrator):
                 g = y_k[n:] - past[n:] - g0 * f_k[n:]
                 g_norm = self.coll.max(float(np.abs(g[conv_mask[n:]]).max(initial=0.0)))
                 try:
-                    v = y_k[n:] + newton.correction(ss.state, g, g_norm, 1.0 / g0 ** 2, 1.0 / g0)
+                    v = y_k[n:] + newton.correction(ss.state, g, g_norm, g0, g0 * g0)
                 except np.linalg.LinAlgError as exc:
                     raise _Rejected(f"outer Newton: {exc}", 0.5) from None
         if not converged:

@@ -124,7 +124,7 @@ def _no_reduce(x):
 
 
 def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce,
-             newton=None):
+             newton=None, position_floor=0.0):
     """One HHT-α step by the outer iteration on the accelerations.
 
     ``q, v, a, acc``: arrays of q_n, q̇_n, a_n, ã_n (the local entries on this rank).
@@ -134,6 +134,11 @@ def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce,
     ranks of a small array (identity serially). ``newton``: None for the paper's fixed-point
     iteration a ← (1 + α) ã(a) − α ã_n, or ``newton(k, g, |g|) -> δa``, the Newton
     correction of a for the residual g = a − [(1 + α) ã(a) − α ã_n] (:mod:`.newton_outer`).
+    Converged when the change of the independent accelerations is at most
+    tol·max(1, max|a_i|), or (``position_floor`` > 0) when it moves the positions by at most
+    ``position_floor`` (β h² |Δa| ≤ position_floor): the round-off floor of a stiff model,
+    whose accelerations carry noise far above tol·|a| (~1e-4 m/s² on the §8.4 steel
+    pendulum at E = 2e11), is then not mistaken for divergence.
     Pure apart from ``evaluate`` and ``newton``; collective if they and ``reduce_max`` are.
     """
     beta, gamma = hht_parameters(alpha)
@@ -152,7 +157,7 @@ def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce,
             return StepResult(a_next, False, k + 1, np.nan,
                               "non-finite (NaN/Inf) accelerations in the outer loop")
         change = float(d)
-        if d <= tol * max(1.0, amax):
+        if d <= tol * max(1.0, amax) or beta * h * h * d <= position_floor:
             return StepResult(a_next, True, k + 1, change)
         a_new = a_next if newton is None else a_new + newton(k, a_new - a_next, change)
     return StepResult(a_new, False, n_it, change,
@@ -246,16 +251,19 @@ class TLISMNIHHT(Integrator):
         newton = None
         if self.outer_newton is not None:
             beta, gamma = self.parameters["beta"], self.parameters["gamma"]
-            c_a, c_v = 1.0 / ((1.0 + s.alpha) * beta * h * h), gamma / (beta * h)
+            e_q, e_v = (1.0 + s.alpha) * beta * h * h, (1.0 + s.alpha) * gamma * h
             self.outer_newton.new_step()
 
             def newton(k, g, g_norm):
-                return self.outer_newton.correction(holder[-1], g, g_norm, c_a, c_v)
+                return self.outer_newton.correction(holder[-1], g, g_norm, e_v, e_q)
 
         arr = [x.getArray(readonly=True).copy() for x in (st.q, st.qdot, st.qddot)]
         try:
+            floor = 0.0
+            if newton is not None:     # the inner loop's own position accuracy
+                floor = s.newton_rtol * max(1.0, self.coll.max(float(np.abs(arr[0]).max(initial=0.0))))
             res = hht_step(arr[0], arr[1], a, arr[2], h, s.alpha, evaluate, s.n_it,
-                           s.outer_tol, self.coll.max_array, newton)
+                           s.outer_tol, self.coll.max_array, newton, floor)
         except TLISMNIError as exc:
             res = StepResult(a, False, 0, np.nan, f"inner loop: {exc}")
         except np.linalg.LinAlgError as exc:

@@ -18,8 +18,10 @@ unconstrained scene (q̈0 = M⁻¹Q), whose acceleration starts the first error 
   accepted ``TSStep`` the local error is estimated with ALPHA2's own estimator
   (TSEvaluateWLTE_Alpha: the second backward difference of the solution over the last three
   steps, e = X1/a − X0/(a − 1) + X_{−1}/(a(a − 1)), a = 1 + h_{n−1}/h; for the first step
-  X_{−1} is the Taylor point q0 − h q̇0 + h²q̈0/2), restricted to the node positions r and
-  weighted err = max_i |e_i| / (tol max(1, |x_i|)). With err ≤ 1 the step is kept and the
+  X_{−1} is the Taylor point q0 − h q̇0 + h²q̈0/2), restricted to the coordinates that
+  locate material points (the positions r of the ANCF nodes and the coordinates of rigid
+  reference nodes, :func:`~.index3.position_mask`) and weighted
+  err = max_i |e_i| / (tol max(1, |x_i|)). With err ≤ 1 the step is kept and the
   next is h·min(2, max(0.2, 0.9 err^(−1/2))); otherwise ``TSRollBack`` undoes it (ALPHA2 keeps
   its A0) and it is retried with h·max(0.2, min(0.9, 0.9 err^(−1/2))). This estimate is
   O(h²) per step, so the global error is proportional to tol. Gradients, multipliers and

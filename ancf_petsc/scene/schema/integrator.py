@@ -161,6 +161,13 @@ INTEGRATOR = Table(
                           "(coordinate rates or accelerations) is not tested.",
                           default=1e-6, check=between(0.0, 1.0)),
                     OUTER_FIELD,
+                    Field("order", INT, "Order of the Adams formulas: 3 (the paper's AB3 "
+                          "predictor / AM3 corrector) or 2 (AB2 / AM2, the trapezoidal "
+                          "corrector). AM3 is not A-stable (Dahlquist: no multistep method "
+                          "of order > 2 is): its amplification factor tends to 1.72 for "
+                          "h omega -> infinity, so with outer = 'newton' the step of a stiff "
+                          "undamped model stays bounded by stability (h omega_max below ~1); "
+                          "AM2 is A-stable and is not.", default=3, check=in_range(2, 3)),
                     ) + ADAPTIVE_STEP_FIELDS),
         "explicit_adams": Variant(
             "Explicit variable-order (1 to max_order), variable-step Adams PECE in divided-"
@@ -190,7 +197,8 @@ INTEGRATOR = Table(
                           "step is h 0.9 (1/err)^(1/2), within [0.2 h, 2 h].", unit="m",
                           default=OPTIONAL, check=POSITIVE),
                     Field("error_norm", STRING, "Entries in the error estimate (with `tol`): "
-                          "'positions' (the position vectors r of the nodes, in m) or 'petsc' "
+                          "'positions' (the position vectors r of the ANCF nodes, in m, and every "
+                          "coordinate of a rigid body's reference node) or 'petsc' "
                           "(PETSc's TSAdapt 'basic' on every coordinate and its velocity, "
                           "atol = rtol = tol; the -ts_adapt_* options apply).",
                           default="positions", check=one_of("positions", "petsc")),
