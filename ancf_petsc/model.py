@@ -196,8 +196,7 @@ class Model:
 
     def jacobian(self, t, x, xdot, shift_v: float, shift_a: float, J: PETSc.Mat):
         """J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M (assembled through the COO pattern)."""
-        J.setValuesCOO(self.jacobian_values(t, x, xdot, shift_v, shift_a))
-        J.assemble()
+        J.setValuesCOO(self.jacobian_values(t, x, xdot, shift_v, shift_a))  # assembles
 
     def warm_up(self):
         """Evaluate every kernel once (JIT compilation, first-touch allocation) and reset the

@@ -116,15 +116,14 @@ def main():
 
     def jacobian():
         vals[sl] = model.jacobian_values(0.0, q, v, 1.0, 1.0)
-        P.setValuesCOO(vals)
-        P.assemble()
+        P.setValuesCOO(vals)                                        # assembles
 
     solver = DirectSolver(P, "bench_floor_", eqs.shape[1])
     x = U.duplicate()
     eqs.function(None, t_stage, U, V, A, F)
 
     def factor_solve():
-        P.assemble()               # a new matrix state: the solver refactors
+        P.stateIncrease()          # a new matrix state: the solver refactors
         solver.solve(F, x)
 
     fn_us = best_us(function, args.calls, args.repeats)

@@ -338,8 +338,7 @@ class ConstraintSet:
             A.setPreallocationCOO(self.coo_i.astype(INT), self.coo_j.astype(INT))
             self._Cq_mat = A
         if self._Cq_mat_version != self.cq_version:
-            self._Cq_mat.setValuesCOO(self.cq_values)
-            self._Cq_mat.assemble()
+            self._Cq_mat.setValuesCOO(self.cq_values)   # assembles
             self._Cq_mat_version = self.cq_version
         return self._Cq_mat
 

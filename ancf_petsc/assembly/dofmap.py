@@ -100,6 +100,8 @@ class DofMap:
             self.blocks[n] = ElementBlock(n, conn_l, dpn, vectors_per_node, self.eq_loc)
             self.node_block_names.append(n)
         self._work = self.create_vec()
+        # ghost updates only where some rank has ghosts (one rank: none, skip the scatters)
+        self._ghosted = bool(comm.tompi4py().allreduce(self.ghosts.size > 0))
 
     # ------------------------------------------------------------------ vectors
     def create_vec(self) -> PETSc.Vec:
@@ -119,7 +121,8 @@ class DofMap:
         """
         w = self._work
         x.copy(w)
-        w.ghostUpdate(PETSc.InsertMode.INSERT, PETSc.ScatterMode.FORWARD)
+        if self._ghosted:
+            w.ghostUpdate(PETSc.InsertMode.INSERT, PETSc.ScatterMode.FORWARD)
         with w.localForm() as lf:
             gather_free(lf.getArray(readonly=True), e_fixed_loc, self.free_ldofs, self.free_lf, out)
         return out
@@ -138,7 +141,8 @@ class DofMap:
 
     def end_residual(self, w: PETSc.Vec, f: PETSc.Vec):
         """Sum ghost contributions into owners and copy the owned part into ``f``."""
-        w.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
+        if self._ghosted:
+            w.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
         w.copy(f)
 
     # ------------------------------------------------------------------ matrices

@@ -31,5 +31,4 @@ class MassMatrix:
             o = offs[name]
             self.values[o: o + me.size] = me.ravel()
         self.mat = dofmap.create_mat()
-        self.mat.setValuesCOO(self.values)
-        self.mat.assemble()
+        self.mat.setValuesCOO(self.values)               # assembles

@@ -100,8 +100,7 @@ class AugmentedAlgebra:
         v[:nd] = self._indep_owned
         v[nd:nd + nc] = cq
         v[nd + nc:] = cq * self._cqT_mask
-        self.K18.setValuesCOO(v)
-        self.K18.assemble()
+        self.K18.setValuesCOO(v)                       # assembles
         self._k18_at = key
 
     def _assemble_k17(self):
@@ -113,8 +112,7 @@ class AugmentedAlgebra:
         cq = self.cs.cq_values
         v[o:o + nc] = cq
         v[o + nc:] = cq
-        self.K17.setValuesCOO(v)
-        self.K17.assemble()
+        self.K17.setValuesCOO(v)                       # assembles
         self._k17_at = self.cs.cq_version
 
     def _solve(self, solver, top, bottom):
@@ -160,6 +158,21 @@ class AugmentedAlgebra:
             raise SingularBlock(f"augmented system of eq. 17: {self.solver17.failure}")
         out.setArray(sol[0])
         return out, sol[1]
+
+    def project(self, v0: PETSc.Vec, r_rows: np.ndarray, out: PETSc.Vec) -> PETSc.Vec:
+        """out = the M-orthogonal projection of v0 onto C_q q̇ = −C_t (r = C_q v0 + C_t):
+        [[M, C_qᵀ], [C_q, 0]] [q̇; μ] = [M v0; C_q v0 − r]. Raises SingularBlock."""
+        self._assemble_k17()
+        Mv = v0.duplicate()
+        self.model.mass.mat.mult(v0, Mv)
+        cs = self.cs
+        sol = self._solve(self.solver17, Mv.getArray(readonly=True),
+                          cs.cq_mult(cs.gather(v0)) - r_rows)
+        Mv.destroy()
+        if sol is None:
+            raise SingularBlock(f"velocity projection (eq. 17's matrix): {self.solver17.failure}")
+        out.setArray(sol[0])
+        return out
 
     def destroy(self):
         for o in (self.solver17, self.solver18, self.K17, self.K18, self._rhs, self._sol):

@@ -51,6 +51,9 @@ class RunStats:
     step_size_min: float = 0.0         # smallest / largest accepted step (from the observer)
     step_size_max: float = 0.0
     factorizations: int = 0            # sparse/dense matrix factorizations (all solvers)
+    initial_residuals: list = field(default_factory=list)
+    """[‖C‖∞, ‖C_q q̇ + C_t‖∞, ‖C_q q̈ − Q_c‖∞] of the consistent state at t = 0 (constrained
+    scenes)."""
 
     def summary(self) -> dict:
         return asdict(self)
@@ -105,6 +108,25 @@ class Integrator(ABC):
             stats.jacobian_evaluations = self.model.jacobian_calls
             stats.wall_time_s = self.coll.max(time.perf_counter() - t0)
         return stats
+
+    def consistent_start(self, core, q0, v0, stats):
+        """The consistent state at t = 0 from the TLISMNI core, with the initial velocities
+        made consistent as the settings ask (``initial_velocity``); records its residuals."""
+        st = (core.projected_state(0.0, q0, v0)
+              if self.settings.initial_velocity == "projection"
+              else core.consistent_state(0.0, q0, v0))
+        if core.m:
+            stats.initial_residuals = [float(r) for r in core.residuals(0.0, st.q, st.qdot,
+                                                                         st.qddot)]
+        return st
+
+    @staticmethod
+    def _record_start(ss, stats):
+        """The t = 0 residuals of a state-space evaluator's first (consistent) state."""
+        core, st = ss.core, ss.state
+        if core.m:
+            stats.initial_residuals = [float(r) for r in core.residuals(0.0, st.q, st.qdot,
+                                                                         st.qddot)]
 
     @abstractmethod
     def _run(self, observer, stats: RunStats):

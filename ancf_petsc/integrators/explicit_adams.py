@@ -85,7 +85,10 @@ class ExplicitAdams(Integrator):
         self.state_space = ss
         solver = ctrl = None
         try:
-            y, f = self._evaluate(ss, 0.0, ss.initial())
+            y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+            if not ss.all_finite(y, f):
+                raise _NonFinite("non-finite initial state or derivative")
+            self._record_start(ss, stats)
             n = ss.n
             self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
                                                  y[:n][ss.positions], f[n:][ss.positions])

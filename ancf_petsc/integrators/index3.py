@@ -59,12 +59,14 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse
+from numba import njit
 from petsc4py import PETSc
 
 from ..assembly.constraint_set import ConstraintSet
 from ..constraints.base import AffineConstraint, BilinearConstraint, ConstraintStack
 
 INT = PETSc.IntType
+EPS = float(np.finfo(float).eps)
 
 __all__ = ["MotionEquations", "Index3Equations", "constraint_hessians", "hessian_map",
            "position_mask"]
@@ -110,6 +112,56 @@ def hessian_map(cs: ConstraintSet):
         n += ne
     G = scipy.sparse.csr_matrix((_cat(gv, float), (_cat(gi), _cat(gj))), shape=(n, cs.m_owned))
     return _cat(rows), _cat(cols), G
+
+
+@njit(cache=True)
+def constant_constraint_rows(u, x0, lam_n, s, alpha, B, c, fq, F):
+    """The index-3 residual's constraint parts for constant affine constraints C = B q − c
+    (one rank, B dense over the free coordinates): F[:n] = fq + Bᵀ λ_a with
+    λ_a = (1 − α) λ_n + s (μ_a − (1 − α) μ_0), and F[n:] = s C(q_{n+1}),
+    q_{n+1} = x0_q + (u_q − x0_q)/α (module docstring). Also returns λ_a."""
+    m, n = B.shape
+    lam = np.empty(m)
+    for r in range(m):
+        lam[r] = (1.0 - alpha) * lam_n[r] + s * (u[n + r] - (1.0 - alpha) * x0[n + r])
+    for k in range(n):
+        acc = fq[k]
+        for r in range(m):
+            acc += B[r, k] * lam[r]
+        F[k] = acc
+    for r in range(m):
+        acc = -c[r]
+        for k in range(n):
+            acc += B[r, k] * (x0[k] + (u[k] - x0[k]) / alpha)
+        F[n + r] = s * acc
+    return lam
+
+
+def augmented_pattern(model, cs: ConstraintSet):
+    """COO pattern of the augmented tangent [[K + ∂(C_qᵀλ)/∂q, C_qᵀ], [C_q, 0]] in the
+    augmented layout: (rows, cols, slices {"model", "diag", "cqT", "cq", "hess"} of the value
+    array, the Hessian map G with hess values = G @ λ). Shared by the index-3 equations, the
+    outer Newton loops and constrained statics."""
+    mi, mj = model.dofmap.coo_pattern()
+    d = np.arange(cs.mstart, cs.mend)
+    hi, hj, G = hessian_map(cs)
+    ae, ar = cs.augmented_eq, cs.augmented_row
+    ci, cj = ar(cs.coo_i), ae(cs.coo_j)
+    blocks = [(ae(mi), ae(mj)), (ar(d), ar(d)), (cj, ci), (ci, cj), (ae(hi), ae(hj))]
+    sizes = np.cumsum([0] + [b[0].size for b in blocks])
+    sl = {k: slice(sizes[i], sizes[i + 1])
+          for i, k in enumerate(("model", "diag", "cqT", "cq", "hess"))}
+    rows, cols = (np.concatenate([b[i] for b in blocks]).astype(INT) for i in (0, 1))
+    return rows, cols, sl, G
+
+
+def augmented_mat(comm, shape, rows, cols) -> PETSc.Mat:
+    """An AIJ matrix of ``shape`` ((local, global) rows and columns) preallocated by COO."""
+    A = PETSc.Mat().create(comm=comm)
+    A.setSizes((shape, shape))
+    A.setType(PETSc.Mat.Type.AIJ)
+    A.setPreallocationCOO(rows, cols)
+    return A
 
 
 def _cat(arrays, dtype=np.int64):
@@ -186,21 +238,22 @@ class Index3Equations:
         self.M = model.mass.mat
         self.no, self.mo = cs.n_owned, cs.m_owned
         self.shape = (self.no + self.mo, cs.n + cs.m)
-        mi, mj = model.dofmap.coo_pattern()
-        d = np.arange(cs.mstart, cs.mend)
-        hi, hj, self.G = hessian_map(cs)
-        ae, ar = cs.augmented_eq, cs.augmented_row
-        ci, cj = ar(cs.coo_i), ae(cs.coo_j)
-        blocks = [(ae(mi), ae(mj)), (ar(d), ar(d)), (cj, ci), (ci, cj), (ae(hi), ae(hj))]
-        sizes = np.cumsum([0] + [b[0].size for b in blocks])
-        self.sl = {k: slice(sizes[i], sizes[i + 1])
-                   for i, k in enumerate(("model", "diag", "cqT", "cq", "hess"))}
-        self.coo = tuple(np.concatenate([b[i] for b in blocks]).astype(INT) for i in (0, 1))
-        self.vals = np.zeros(sizes[-1])
+        rows, cols, self.sl, self.G = augmented_pattern(model, cs)
+        self.coo = (rows, cols)
+        self.vals = np.zeros(rows.size)
         self.q, self.v, self.a, self.fq = (model.create_vec() for _ in range(4))
         self.ts = self.params = self._stage = None
         self.lam_n = np.zeros(self.mo)        # accepted multipliers λ_n (owned rows)
         self._key = None
+        # one rank and constant C_q: the constraint parts by one kernel, C_q blocks kept
+        self._constant = None
+        if model.comm.getSize() == 1 and cs.cq_constant and cs.m:
+            i, j, v = cs.cq_triples()
+            B = np.zeros((cs.m, cs.n))
+            np.add.at(B, (i, j), v)
+            self._constant = (np.ascontiguousarray(B),
+                              -cs.c_values(0.0, np.zeros(cs.need.size)).copy())
+        self._blocks_at = None
 
     # ------------------------------------------------------------------ vectors and matrix
     def create_vec(self) -> PETSc.Vec:
@@ -209,11 +262,7 @@ class Index3Equations:
         return v
 
     def create_mat(self) -> PETSc.Mat:
-        A = PETSc.Mat().create(comm=self.model.comm)
-        A.setSizes((self.shape, self.shape))
-        A.setType(PETSc.Mat.Type.AIJ)
-        A.setPreallocationCOO(*self.coo)
-        return A
+        return augmented_mat(self.model.comm, self.shape, *self.coo)
 
     def scale(self, h: float) -> float:
         """Row and multiplier scale s = 1/(β h²) of a step h."""
@@ -255,7 +304,7 @@ class Index3Equations:
             raise RuntimeError("ts_alpha: residual evaluated before any SNES initial guess")
         t0, h, x0 = self._stage
         s = (t - t0) / h
-        tol = 1e-6 + 64 * np.finfo(float).eps * abs(t) / h
+        tol = 1e-6 + 64 * EPS * abs(t) / h
         af = self.params["alpha_f"]
         for c, alpha in ((af, af), (1.0, 1.0), (2.0, 1.0)):
             if abs(s - c) <= tol:
@@ -285,6 +334,8 @@ class Index3Equations:
 
     # ------------------------------------------------------------------ callbacks
     def function(self, ts, t, U, V, A, F):
+        if self._constant is not None:
+            return self._constant_function(t, U, V, A, F)
         alpha, t1, s, lam_a, qn_a, qn_1 = self._load(t, U, V)
         m, cs, no = self.model, self.cs, self.no
         self.a.setArray(A.getArray(readonly=True)[:no])
@@ -298,7 +349,26 @@ class Index3Equations:
         f[no:] = s * C1
         F.stateIncrease()                               # written through a view
 
+    def _constant_function(self, t, U, V, A, F):
+        """The residual for constant affine constraints on one rank: the model residual and
+        one kernel for the constraint parts (:func:`constant_constraint_rows`)."""
+        alpha, _, x0, h = self.stage(t)
+        no = self.no
+        u = U.getArray(readonly=True)
+        self.q.setArray(u[:no])
+        self.v.setArray(V.getArray(readonly=True)[:no])
+        self.a.setArray(A.getArray(readonly=True)[:no])
+        self.model.residual(t, self.q, self.v, self.fq)
+        self.M.multAdd(self.a, self.fq, self.fq)
+        B, c = self._constant
+        self._lam_a = constant_constraint_rows(u, x0, self.lam_n, self.scale(h), alpha, B, c,
+                                               self.fq.getArray(readonly=True), F.getArray())
+        F.stateIncrease()                               # written through a view
+        self._key = None
+
     def jacobian(self, ts, t, U, V, A, shift_v, shift_a, J, P):
+        if self._constant is not None:
+            return self._constant_jacobian(t, U, V, shift_v, shift_a, J, P)
         alpha, t1, s, lam_a, qn_a, qn_1 = self._load(t, U, V)
         m, cs, vals, sl = self.model, self.cs, self.vals, self.sl
         vals[sl["model"]] = m.jacobian_values(t, self.q, self.v, shift_v, shift_a)
@@ -307,8 +377,25 @@ class Index3Equations:
         vals[sl["hess"]] = self.G @ lam_a
         cs.update_cq(t1, qn_1)
         vals[sl["cq"]] = (s / alpha) * cs.cq_values
-        P.setValuesCOO(vals)
-        P.assemble()
+        P.setValuesCOO(vals)                           # assembles
+        if J != P:
+            J.assemble()
+
+    def _constant_jacobian(self, t, U, V, shift_v, shift_a, J, P):
+        """The tangent for constant C_q: the model's values; the C_q blocks change only with
+        the stage's (s, α), the Hessian block is empty (affine constraints)."""
+        alpha, _, _, h = self.stage(t)
+        vals, sl, no = self.vals, self.sl, self.no
+        self.q.setArray(U.getArray(readonly=True)[:no])
+        self.v.setArray(V.getArray(readonly=True)[:no])
+        vals[sl["model"]] = self.model.jacobian_values(t, self.q, self.v, shift_v, shift_a)
+        s = self.scale(h)
+        if self._blocks_at != (s, alpha):
+            cq = self.cs.cq_values
+            vals[sl["cqT"]] = s * cq
+            vals[sl["cq"]] = (s / alpha) * cq
+            self._blocks_at = (s, alpha)
+        P.setValuesCOO(vals)                           # assembles
         if J != P:
             J.assemble()
 

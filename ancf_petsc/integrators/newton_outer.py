@@ -42,7 +42,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from ..constraints.base import AffineConstraint, BilinearConstraint, ConstraintStack
-from .index3 import constraint_hessians, hessian_map
+from .index3 import augmented_mat, augmented_pattern, constraint_hessians
 from .solvers import DirectSolver
 
 INT = PETSc.IntType
@@ -94,21 +94,9 @@ class OuterNewton:
         cs, model = self.cs, self.model
         self.no, self.mo = cs.n_owned, cs.m_owned
         N = cs.n + cs.m
-        mi, mj = model.dofmap.coo_pattern()
-        d = np.arange(cs.mstart, cs.mend)
-        hi, hj, self.G = hessian_map(cs)
-        ae, ar = cs.augmented_eq, cs.augmented_row
-        ci, cj = ar(cs.coo_i), ae(cs.coo_j)
-        blocks = [(ae(mi), ae(mj)), (ar(d), ar(d)), (cj, ci), (ci, cj), (ae(hi), ae(hj))]
-        sizes = np.cumsum([0] + [b[0].size for b in blocks])
-        self.sl = {k: slice(sizes[i], sizes[i + 1])
-                   for i, k in enumerate(("model", "diag", "cqT", "cq", "hess"))}
-        self.vals = np.zeros(sizes[-1])
-        self.A = PETSc.Mat().create(comm=model.comm)
-        self.A.setSizes(((self.no + self.mo, N), (self.no + self.mo, N)))
-        self.A.setType(PETSc.Mat.Type.AIJ)
-        self.A.setPreallocationCOO(*(np.concatenate([b[i] for b in blocks]).astype(INT)
-                                     for i in (0, 1)))
+        rows, cols, self.sl, self.G = augmented_pattern(model, cs)
+        self.vals = np.zeros(rows.size)
+        self.A = augmented_mat(model.comm, (self.no + self.mo, N), rows, cols)
         singular_mass = core.acceleration_solver == "augmented" or core.schur_fallbacks > 0
         self.solver = DirectSolver(self.A, prefix + "outer_", N,
                                    solver="mumps" if singular_mass else None)
@@ -143,8 +131,7 @@ class OuterNewton:
             vals[sl["cq"]] = s * (cs.cq_values
                                   + acceleration_row_terms(cs, st.t, qn, vn, an, e_v, e_q))
             vals[sl["hess"]] = self.G @ lam
-        self.A.setValuesCOO(vals)
-        self.A.assemble()
+        self.A.setValuesCOO(vals)                      # assembles
         self.assemblies += 1
         self.fresh = True
 

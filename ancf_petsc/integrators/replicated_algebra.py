@@ -179,6 +179,14 @@ class ReplicatedAlgebra:
         cs = self.cs
         return out, lam_all[cs.mstart:cs.mend].copy()
 
+    def project(self, v0: PETSc.Vec, r_rows: np.ndarray, out: PETSc.Vec) -> PETSc.Vec:
+        """out = v0 − Y S⁻¹ r (Y = M⁻¹C_qᵀ, S = C_q Y; r = C_q v0 + C_t, owned rows): the
+        M-orthogonal projection of v0 onto C_q q̇ = −C_t. Raises SingularBlock. Collective."""
+        Y_loc, S_lu = self._schur()
+        corr, _ = _getrs(S_lu[0], S_lu[1], self.gather_rows(r_rows))
+        out.setArray(v0.getArray(readonly=True) - Y_loc @ corr)
+        return out
+
     def destroy(self):
         if self._b is not None:
             self._B.destroy()

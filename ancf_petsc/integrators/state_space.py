@@ -40,13 +40,22 @@ class TLISMNIStateSpace:
         self.positions = position_mask(model)          # node positions among the q entries
 
     # ----------------------------------------------------------------- evaluation
-    def evaluate(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def start(self, y: np.ndarray, project: bool):
+        """(y consistent, f(y, 0)) at t = 0, the velocities projected onto the velocity
+        constraints when ``project`` (:meth:`TLISMNICore.project_velocities`)."""
+        return self._consistent(0.0, y, project)
+
+    def evaluate(self, t: float, y: np.ndarray):
         """(y consistent, f(y, t)) from a guess y = (q, q̇). Collective; raises
         :class:`~.tlismni_core.TLISMNIError` if the inner loop fails."""
+        return self._consistent(t, y, False)
+
+    def _consistent(self, t, y, project):
         n = self.n
         self._q.setArray(y[:n])
         self._v.setArray(y[n:])
-        st = self.core.consistent_state(t, self._q, self._v)
+        st = (self.core.projected_state(t, self._q, self._v) if project
+              else self.core.consistent_state(t, self._q, self._v))
         self.evaluations += 1
         self.core.release(self.state)
         self.state = st

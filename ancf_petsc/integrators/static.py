@@ -5,15 +5,27 @@ t_end (the shared :class:`~.step_control.StepController`), each solved from the 
 equilibrium. A step whose Newton iteration diverges is retried with half the increment
 (counted as rejected) down to dt/2^max_halvings, the increment doubling back toward dt after
 every converged sub-step; then the run fails loudly. ``max_steps`` bounds the load steps
-(a grid that needs more is refused before the first solve).
+(a grid that needs more is refused before the first solve). Newton takes full steps
+(``basic`` line search; ``-ancf_snes_linesearch_type`` changes it): the load stepping is the
+globalization.
+
+**Joints and rigid bodies** (``model.constraints``): the equilibrium of the constrained
+system, R(q, t) + C_qᵀλ = 0 and C(q, t) = 0, solved for U = [q; μ] (λ = s μ) on the
+augmented layout of eq. 17 with the exact tangent [[K + ∂(C_qᵀλ)/∂q, s C_qᵀ], [s C_q, 0]]
+(:func:`~.index3.augmented_pattern`; constant Hessians of affine and bilinear joints).
+Rows and multipliers are scaled by s = the largest diagonal entry of the tangent at the
+reference (at least 1), so both blocks have the magnitude of the stiffness; the start is the
+reference configuration made consistent (eq. 18, the TLISMNI core). The linear solves use
+MUMPS (a rigid body has no stiffness: the coordinate block alone may be singular).
 """
 
 from __future__ import annotations
 
+import numpy as np
 from petsc4py import PETSc
 
 from .base import IntegrationError, Integrator, RunStats
-from .solvers import configure_snes
+from .solvers import configure_direct, configure_snes
 from .step_control import StepController
 
 
@@ -22,25 +34,37 @@ class StaticSolver(Integrator):
 
     def _run(self, observer, stats: RunStats):
         m, s = self.model, self.settings
-        if m.constraints:
-            raise IntegrationError(self.method, 0.0, s.dt,
-                                   "the static solver does not handle joints and rigid bodies "
-                                   f"({len(m.constraints)} constraints); use a dynamic method")
         ctrl = StepController(self.method, s.t_end, s.dt, grid=True, max_steps=s.max_steps,
                               max_halvings=s.max_halvings)
-        x, _ = m.initial_state()
-        f = m.create_vec()
-        J = m.create_mat()
         t_load = [0.0]
+        eqs = _ConstrainedStatics(m, t_load) if m.constraints else None
+        if eqs is None:
+            x, _ = m.initial_state()
+            f, J = m.create_vec(), m.create_mat()
+            function = lambda snes, X, F: m.residual(t_load[0], X, None, F)      # noqa: E731
+            jacobian = lambda snes, X, A, P: m.jacobian(t_load[0], X, None, 0.0, 0.0, P)  # noqa: E731
+            n_global = m.dofmap.n_global
+        else:
+            x, f, J = eqs.initial(stats), eqs.create_vec(), eqs.create_mat()
+            function, jacobian = eqs.function, eqs.jacobian
+            n_global = eqs.shape[1]
         snes = PETSc.SNES().create(comm=self.comm)
         snes.setOptionsPrefix(self.prefix)
-        snes.setFunction(lambda snes, X, F: m.residual(t_load[0], X, None, F), f)
-        snes.setJacobian(lambda snes, X, A, P: m.jacobian(t_load[0], X, None, 0.0, 0.0, P), J, J)
-        configure_snes(snes, s, m.dofmap.n_global)
+        snes.setFunction(function, f)
+        snes.setJacobian(jacobian, J, J)
+        configure_snes(snes, s, n_global)
+        # full Newton steps: the load stepping (halved on a failure) is the globalization;
+        # a backtracking line search crawls on stiff and constrained equilibria (the first
+        # step raises ‖F‖ through the second-order error of the scaled constraint rows)
+        snes.getLineSearch().setType(PETSc.SNESLineSearch.Type.NONE)   # "basic"
+        if eqs is not None:
+            configure_direct(snes.getKSP(), n_global, "mumps")
         snes.setFromOptions()
         x_prev = x.duplicate()
+        xq = m.create_vec() if eqs is not None else None
+        view = (lambda X: eqs.split(X, xq)) if eqs is not None else (lambda X: X)
         try:
-            observer(0.0, x, None)
+            observer(0.0, view(x), None)
             while not ctrl.done:
                 t_new, h = ctrl.trial()
                 t_load[0] = t_new
@@ -53,9 +77,106 @@ class StaticSolver(Integrator):
                     ctrl.reject(f"Newton diverged (SNES reason {reason})")
                     continue
                 ctrl.accept()
-                observer(ctrl.t, x, None)
+                observer(ctrl.t, view(x), None)
         finally:
             stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
-            for o in (snes, J, f, x_prev, x):
-                o.destroy()
+            for o in (snes, J, f, x_prev, x, xq):
+                if o is not None:
+                    o.destroy()
+            if eqs is not None:
+                eqs.destroy()
         stats.t_final = ctrl.t
+
+
+class _ConstrainedStatics:
+    """R(q, t) + C_qᵀλ = 0, C(q, t) = 0 on U = [q; μ], λ = s μ (module docstring)."""
+
+    def __init__(self, model, t_load):
+        from ..assembly.constraint_set import ConstraintSet
+        from .index3 import augmented_mat, augmented_pattern
+
+        self.model, self.t_load = model, t_load
+        self.cs = cs = ConstraintSet(model, model.constraints)
+        self.no, self.mo = cs.n_owned, cs.m_owned
+        self.shape = (self.no + self.mo, cs.n + cs.m)
+        rows, cols, self.sl, self.G = augmented_pattern(model, cs)
+        self._mat = lambda: augmented_mat(model.comm, self.shape, rows, cols)
+        self.vals = np.zeros(rows.size)
+        self.q, self.fq = model.create_vec(), model.create_vec()
+        x, v = model.initial_state()
+        diag = model.jacobian_values(0.0, x, None, 0.0, 0.0)
+        mi, mj = model.dofmap.coo_pattern()
+        on_diag = np.abs(diag[(mi == mj) & (mi >= 0)])
+        local = float(on_diag.max(initial=0.0))
+        self.s = max(1.0, model.comm.tompi4py().allreduce(local, op=_max()))
+        for o in (x, v):
+            o.destroy()
+
+    def create_vec(self) -> PETSc.Vec:
+        v = PETSc.Vec().createMPI(self.shape, comm=self.model.comm)
+        v.set(0.0)
+        return v
+
+    def create_mat(self) -> PETSc.Mat:
+        return self._mat()
+
+    def initial(self, stats) -> PETSc.Vec:
+        """[q0; 0] with q0 the reference made consistent with the constraints at t = 0."""
+        from .tlismni_core import TLISMNICore, TLISMNIError
+
+        m = self.model
+        q0, v0 = m.initial_state()
+        core = TLISMNICore(m, m.constraints)
+        try:
+            qc, *_ = core.positions(0.0, q0)
+        except TLISMNIError as exc:
+            raise IntegrationError("static", 0.0, 0.0, f"consistent initial configuration: "
+                                   f"{exc}") from None
+        finally:
+            stats.inner_loop_calls += 1
+        U = self.create_vec()
+        U.setArray(np.concatenate([qc.getArray(readonly=True), np.zeros(self.mo)]))
+        for o in (q0, v0, qc):
+            o.destroy()
+        core.destroy()
+        return U
+
+    def split(self, U: PETSc.Vec, q: PETSc.Vec) -> PETSc.Vec:
+        q.setArray(U.getArray(readonly=True)[:self.no])
+        return q
+
+    def function(self, snes, U, F):
+        t, cs, no = self.t_load[0], self.cs, self.no
+        u = U.getArray(readonly=True)
+        self.q.setArray(u[:no])
+        self.model.residual(t, self.q, None, self.fq)
+        qn = cs.gather(self.q)
+        cs.update_cq(t, qn)
+        cs.cqT_mult_add(self.s * u[no:], self.fq)
+        f = F.getArray()
+        f[:no] = self.fq.getArray(readonly=True)
+        f[no:] = self.s * cs.c_values(t, qn)
+        F.stateIncrease()
+
+    def jacobian(self, snes, U, J, P):
+        t, cs, no, vals, sl = self.t_load[0], self.cs, self.no, self.vals, self.sl
+        u = U.getArray(readonly=True)
+        self.q.setArray(u[:no])
+        vals[sl["model"]] = self.model.jacobian_values(t, self.q, None, 0.0, 0.0)
+        cs.update_cq(t, cs.gather(self.q))
+        vals[sl["cqT"]] = self.s * cs.cq_values
+        vals[sl["cq"]] = self.s * cs.cq_values
+        vals[sl["hess"]] = self.G @ (self.s * u[no:])
+        P.setValuesCOO(vals)                           # assembles
+        if J != P:
+            J.assemble()
+
+    def destroy(self):
+        for o in (self.q, self.fq):
+            o.destroy()
+        self.cs.destroy()
+
+
+def _max():
+    from mpi4py import MPI
+    return MPI.MAX

@@ -24,6 +24,15 @@ consistent at position, velocity and acceleration level. Step t_n → t_{n+1} = 
    change of the flag; ``step_log`` (written to the result file under /integrator) has t, h,
    |e|, outer iterations, flag and stiff-component count of every accepted step.
 
+**Options beyond the paper.** ``outer = "newton"`` solves the corrector by Newton's
+method (:mod:`.newton_outer`) on the velocities with q = p_q + γ₀ q̇ enforced, instead of the
+functional iteration bounded by h·ω_max ≲ 1. ``order = 2`` uses AB2 / AM2 (the trapezoidal
+corrector): AM3 is not A-stable (Dahlquist), its amplification factor tends to 1.72 as
+h·ω → ∞, so on an undamped stiff model the third-order method stays bounded by stability
+even with Newton (measured on the §8.4 pendulum at E = 2e11 over 0.01 s with
+error_components = "coordinates": order 3 took 144 419 steps and its midpoint vibration
+grew to 4e-5 m; order 2 took 128 steps, h·ω_max ≈ 80, and kept the 4.7e-7 m vibration).
+
 **Start procedure.** The history grows from one point: the first step is Euler predictor /
 trapezoidal corrector (p = 1), the second AB2 / AM3 (p = 2), then AB3 / AM3 (p = 3). The
 first step is the scene's ``dt``; error control takes over from there.
@@ -95,7 +104,8 @@ class TLISMNIAdams(Integrator):
         self.step_log = log
         t, ctrl = 0.0, None
         try:
-            y, f = ss.evaluate(0.0, ss.initial())
+            y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+            self._record_start(ss, stats)
             self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
                                                  y[:n][ss.positions], f[n:][ss.positions])
             ctrl = StepController(self.method, s.t_end, self.first_step, grid=s.fixed_step,

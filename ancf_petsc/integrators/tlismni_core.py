@@ -144,6 +144,7 @@ class TLISMNICore:
                         if self.acceleration_solver == "schur"
                         else AugmentedAlgebra(cs, model, prefix))
         self._acc_algebra = self.algebra
+        self._constant = None              # the lean path for constant C_q on one rank
         self._pool = []
         self._f = model.create_vec()
         if q0 is None:
@@ -192,6 +193,7 @@ class TLISMNICore:
         self.algebra.set_partition(mask)
         if self._acc_algebra is not self.algebra:
             self._acc_algebra.set_partition(mask)
+        self._constant = None
 
     def _partition(self):
         """Partition at the current C_q values (collective); returns the condition estimate."""
@@ -323,18 +325,10 @@ class TLISMNICore:
         try:
             a, lam_rows = self._acc_algebra.accelerations(f, Qc, a)
         except SingularBlock as exc:
-            if not (self._auto and self._acc_algebra is self.algebra
-                    and isinstance(self.algebra, ReplicatedAlgebra)):
+            # M itself singular: the augmented system is regular through C_q (say so)
+            if not self._fall_back():
                 raise TLISMNIError(f"acceleration solve (eq. 17) failed at t = {t:g}: {exc}") \
                     from None
-            # M itself is singular (e.g. a flat rigid body: J̄ has a zero eigenvalue); the
-            # augmented system is regular through C_q. Switch for good, and say so.
-            self._acc_algebra = AugmentedAlgebra(cs, model, self._prefix)
-            self._acc_algebra.set_partition(self._dep_mask)
-            self.acceleration_solver = "augmented"
-            self.schur_fallbacks += 1
-            PETSc.Sys.Print("tlismni: the mass matrix is singular; eq. 17 is solved with the "
-                            "augmented system from now on", comm=self.comm)
             model.residual(t, q, qdot, f)
             try:
                 a, lam_rows = self._acc_algebra.accelerations(f, Qc, a)
@@ -345,6 +339,96 @@ class TLISMNICore:
         lam.setArray(lam_rows)
         return a, lam
 
+    def _constant_path(self):
+        """The lean path of :mod:`.constant_constraints` if it applies (one rank, constant
+        C_q, the replicated algebra with the factor of M, a well-conditioned partition)."""
+        if self._constant is None:
+            if not (self.comm.getSize() == 1 and self.m and self.cs.cq_constant
+                    and self._acc_algebra is self.algebra
+                    and isinstance(self.algebra, ReplicatedAlgebra)):
+                return None
+            if self.check_condition and not self.condition() <= self.cond_max:
+                self.repartitions += 1
+                self._partition()
+            from .constant_constraints import ConstantConstraints
+            try:
+                self._constant = ConstantConstraints(self.cs, self._dep_mask, self.mass_solver())
+            except np.linalg.LinAlgError:
+                self._constant = False           # singular M or C_qd: the general path
+        return self._constant or None
+
+    def _lean_state(self, fast, t, q_guess, qdot_guess, q, v, a, lam):
+        """Eqs. 18, 19, 17 by the constant-constraint path (one rank; two numba kernels
+        around the residual and one solve with the stored factor of M)."""
+        from .constant_constraints import accelerations, positions_velocities
+
+        ok, it, cn = positions_velocities(q_guess.getArray(readonly=True),
+                                          qdot_guess.getArray(readonly=True), q.getArray(),
+                                          v.getArray(), fast.B, fast.c, fast.Bd_inv, fast.dep,
+                                          fast.indep, self.tol, self.max_iter)
+        q.stateIncrease()
+        v.stateIncrease()
+        if not ok:
+            raise TLISMNIError(f"inner loop did not converge at t = {t:g}: ‖C‖∞ = {cn:.3e} "
+                               f"after {it} Newton iterations (constant C_q)")
+        self.newton_iterations += it
+        f = self._f
+        self.model.residual(t, q, v, f)
+        ksp = self._mass.ksp
+        ksp.solve(f, a)                                 # a = M⁻¹R (factor kept)
+        if ksp.getConvergedReason() < 0 or not accelerations(
+                f.getArray(readonly=True), a.getArray(), fast.B, fast.T, fast.S_inv,
+                lam.getArray()):
+            a.stateIncrease()
+            raise TLISMNIError(f"generalized forces or accelerations are not finite at "
+                               f"t = {t:g}")
+        a.stateIncrease()
+        lam.stateIncrease()
+        return ConsistentState(t, q, v, a, lam, it, 0, cn, self.cond)
+
+    def project_velocities(self, t, q, v0, qs=None, out=None):
+        """q̇ = v0 − M⁻¹C_qᵀ(C_q M⁻¹C_qᵀ)⁻¹(C_q v0 + C_t) at the consistent q: the velocity
+        field satisfying eq. 19's constraint C_q q̇ = −C_t closest to v0 in the kinetic-energy
+        norm (it minimizes ½(q̇ − v0)ᵀM(q̇ − v0)). The start of a driven mechanism: a crank
+        driven at ω sets its bodies moving rigidly instead of with the crank alone (eq. 19
+        keeps the given independent velocities: a flexible rod at rest would then be struck
+        by its driven end). Collective."""
+        cs = self.cs
+        qn = cs.gather(q) if qs is None else qs
+        cs.update_cq(t, qn)
+        r = cs.cq_mult(cs.gather(v0)) + cs.ct_values(t, qn)
+        out = v0.duplicate() if out is None else out
+        try:
+            return self._acc_algebra.project(v0, r, out)
+        except SingularBlock as exc:
+            if not self._fall_back():
+                raise TLISMNIError(f"velocity projection at t = {t:g} failed: {exc}") from None
+        try:
+            return self._acc_algebra.project(v0, r, out)
+        except SingularBlock as exc:
+            raise TLISMNIError(f"velocity projection at t = {t:g} failed: {exc}") from None
+
+    def _fall_back(self) -> bool:
+        """Switch eq. 17 (and the velocity projection) to the augmented system once, when M
+        itself is singular (a flat rigid body: J̄ has a zero eigenvalue) and the solver is
+        "auto"; False if that is not allowed or already done."""
+        if not (self._auto and self._acc_algebra is self.algebra
+                and isinstance(self.algebra, ReplicatedAlgebra)):
+            return False
+        self._acc_algebra = AugmentedAlgebra(self.cs, self.model, self._prefix)
+        self._acc_algebra.set_partition(self._dep_mask)
+        self.acceleration_solver = "augmented"
+        self.schur_fallbacks += 1
+        self._constant = None
+        PETSc.Sys.Print("tlismni: the mass matrix is singular; eq. 17 is solved with the "
+                        "augmented system from now on", comm=self.comm)
+        return True
+
+    def projected_state(self, t, q_guess, v0) -> ConsistentState:
+        """:meth:`consistent_state` with the velocities v0 projected onto the velocity
+        constraints (:meth:`project_velocities`) instead of eq. 19: the start of a run."""
+        return self._state(t, q_guess, v0, True)
+
     def consistent_state(self, t, q_guess, qdot_guess) -> ConsistentState:
         """Full consistent (q, q̇, q̈, λ) at time t (eqs. 18, 19, 17). Collective.
 
@@ -352,11 +436,22 @@ class TLISMNICore:
         Newton start). ``qdot_guess``: a free-coordinate Vec whose independent entries are
         used. The state's Vecs come from the pool: :meth:`release` them when done.
         """
+        return self._state(t, q_guess, qdot_guess, False)
+
+    def _state(self, t, q_guess, qdot_guess, project) -> ConsistentState:
         self.calls += 1
         q, v, a, lam = self._vecs()
         try:
             if self.m == 0:
                 return self._unconstrained_state(t, q_guess, qdot_guess, q, v, a, lam)
+            if project:
+                q, it, rep, cn, qn = self.positions(t, q_guess, out=q)
+                self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
+                self.accelerations(t, q, v, qs=qn, out=a, lam=lam)
+                return ConsistentState(t, q, v, a, lam, it, rep, cn, self.cond)
+            fast = self._constant_path()
+            if fast is not None:
+                return self._lean_state(fast, t, q_guess, qdot_guess, q, v, a, lam)
             q, it, rep, cn, qn = self.positions(t, q_guess, out=q)
             self.velocities(t, q, qdot_guess, qs=qn, out=v)
             self.accelerations(t, q, v, qs=qn, out=a, lam=lam)

@@ -68,6 +68,17 @@ One step n → n+1 (:func:`hht_step`, free of PETSc):
    above dt); sub-steps end exactly on the next grid point t_k, so the run ends at t_end.
    ``max_steps`` bounds accepted + rejected attempts.
 
+**Newton outer loop** (``outer = "newton"``, beyond the paper; :mod:`.newton_outer`): the
+same residual g = a − [(1 + α) ã(a) − α ã_n] is solved by Newton's method with the analytic
+tangent (M̂ = M + (1 + α)(βh² K + γh D) with the constraint terms), so the outer loop
+converges at any ωh (measured on the §8.4 steel pendulum at E = 2e11, dt = 1e-4 s,
+ω_max h ≈ 100: 2 outer iterations per step); on fast-rotating rigid mechanisms it converges
+linearly at a rate ~ωh (the eq. 19 velocity projection is not in the tangent: 0.02 per
+iteration for the rigid test pendulum at dt = 0.01 s). It is converged when the change of
+the accelerations is below outer_tol·max(1, |a_i|) or moves the positions by less than the
+inner loop's tolerance (β h² |Δa| ≤ newton_rtol·max(1, |q|)): stiff models carry
+acceleration noise far above outer_tol·|a| (~1e-4 m/s² at E = 2e11).
+
 Counters: ``outer_iterations`` (inner-loop solves in the steps, rejected attempts included),
 ``newton_iterations``, ``inner_loop_calls`` and ``repartitions`` from the core,
 ``steps_accepted``, ``steps_rejected``; the base class adds ``force_evaluations``
@@ -188,7 +199,7 @@ class TLISMNIHHT(Integrator):
         self.outer_newton = None
         try:
             try:
-                st = core.consistent_state(0.0, q0, v0)
+                st = self.consistent_start(core, q0, v0, stats)
             except TLISMNIError as exc:
                 raise IntegrationError(self.method, 0.0, s.dt,
                                        f"inner loop (initial state): {exc}") from None

@@ -171,7 +171,7 @@ class TSAlpha(Integrator):
         core = TLISMNICore(m, m.constraints, tol=s.newton_rtol, max_iter=s.newton_max_it,
                            prefix=self.prefix + "tlismni_")
         try:
-            st = core.consistent_state(0.0, q0, v0)
+            st = self.consistent_start(core, q0, v0, stats)
         except TLISMNIError as exc:
             core.destroy()
             raise IntegrationError(self.method, 0.0, s.dt or 0.0,

@@ -97,7 +97,6 @@ def test_scene_without_joints_has_no_constraints():
     ('body = "slider"\ndirection', 'body = "slider"\npoint = "nose"\ndirection',
      "constraints.4.point"),
     ('body2 = "slider"', 'body2 = "slyder"', "constraints.3.body2"),
-    ('method = "kinematic"', 'method = "static"', "bodies.crank.element"),
     ("inertia = 0.015 ", "inertia = [0.01, 0.01, 0.02] ", "bodies.crank.inertia"),
     ("points = { tip = [0.15, 0.0] }", "points = { tip = [0.15, 0.0, 0.0] }",
      "bodies.crank.points.tip"),

@@ -73,6 +73,14 @@ INTEGRATOR = Table(
               default=1e-12, check=POSITIVE),
         Field("newton_max_it", INT, "Maximum Newton iterations per solve.", default=25,
               check=at_least(1)),
+        Field("initial_velocity", STRING, "How the initial velocities are made consistent "
+              "with the velocity-level constraints C_q q' = -C_t at t = 0 (constrained scenes): "
+              "'projection' (the consistent velocities closest to the given ones v0 in kinetic "
+              "energy, q' = v0 - M^-1 C_q^T (C_q M^-1 C_q^T)^-1 (C_q v0 + C_t): a driven "
+              "mechanism starts moving as a whole) or 'independent' (eq. 19: the given "
+              "velocities of the independent coordinates are kept, the dependent ones follow). "
+              "The residuals at t = 0 are reported (`initial_residuals`).",
+              default="projection", check=one_of("projection", "independent")),
         Field("max_steps", INT, "Step budget: accepted plus rejected steps (load steps for "
               "static); a run that would need more stops with an error naming it.",
               default=10_000_000, check=at_least(1)),
@@ -220,5 +228,6 @@ INTEGRATOR = Table(
            "tol)", _dt_required)),
 )
 
-CONSTRAINED_METHODS = ("kinematic", "tlismni_hht", "tlismni_adams", "explicit_adams", "ts_alpha")
+CONSTRAINED_METHODS = ("static", "kinematic", "tlismni_hht", "tlismni_adams", "explicit_adams",
+                       "ts_alpha")
 """Integrator methods that solve joint constraints (and thus accept rigid bodies)."""
