@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from petsc4py import PETSc
 
+from .probes import Probe, midpoint_deformation, observed_nodes, probe_table  # noqa: F401
+
 EV_RESIDUAL = PETSc.Log.Event("ANCF_Residual")
 EV_JACOBIAN = PETSc.Log.Event("ANCF_Jacobian")
 
@@ -37,80 +39,6 @@ class Body:
 
     def global_node(self, local: int) -> int:
         return self.node_offset + int(local)
-
-
-@dataclass
-class Probe:
-    """A recorded quantity of the scene's ``[[probes]]``.
-
-    ``position`` / ``displacement`` of one node (``node``; columns x, y(, z)), or
-    ``midpoint_deformation`` of a beam (paper Fig. 19, §8.4 and §8.5): ``nodes`` = global ids
-    of the beam's first, middle and last node, ``length`` = reference distance L of the first
-    and last node; columns (transverse, axial), see :func:`midpoint_deformation`. ``node``
-    is then the middle node. Every column is a length in m.
-    """
-
-    name: str
-    node: int                       # global node id (midpoint_deformation: the middle node)
-    quantity: str = "position"
-    dim: int = 3
-    nodes: tuple = ()               # midpoint_deformation: (first, middle, last)
-    length: float = 0.0             # midpoint_deformation: reference chord length L
-
-    def __post_init__(self):
-        if self.quantity == "midpoint_deformation":
-            if len(self.nodes) != 3 or not self.length > 0.0:
-                raise ValueError(f"probe {self.name!r}: midpoint_deformation needs the beam's "
-                                 "(first, middle, last) nodes and its length L > 0")
-        elif self.quantity not in ("position", "displacement"):
-            raise ValueError(f"probe {self.name!r}: unknown quantity {self.quantity!r}")
-
-    @property
-    def columns(self) -> tuple:
-        if self.quantity == "midpoint_deformation":
-            return ("transverse", "axial")
-        return ("x", "y", "z")[: self.dim]
-
-    @property
-    def unit(self) -> str:
-        return "m"
-
-    @property
-    def observed_nodes(self) -> tuple:
-        """Global nodes whose positions the value needs."""
-        return self.nodes if self.quantity == "midpoint_deformation" else (self.node,)
-
-    def value(self, r: np.ndarray, r_ref: np.ndarray) -> np.ndarray:
-        """The probe's columns from the current and reference positions of
-        :attr:`observed_nodes` (arrays (len(observed_nodes), dim))."""
-        if self.quantity == "midpoint_deformation":
-            return midpoint_deformation(*r, self.length)
-        return r[0] - r_ref[0] if self.quantity == "displacement" else r[0].copy()
-
-
-def midpoint_deformation(a, p, b, length: float) -> np.ndarray:
-    """[transverse, axial] deformation of a beam's midpoint (paper Fig. 19, §8.4, §8.5).
-
-    Measured from the chord of the deformed beam: ``a``, ``p``, ``b`` are the positions of its
-    first (pinned), middle and last node, u = (b − a)/|b − a|. The reference point is the
-    mid-point of the undeformed beam (length ``length``) laid along the chord from ``a``,
-    a + (L/2) u, so axial = (p − a)·u − L/2 and transverse = (p − a)·n with n = u turned by
-    +90° in the plane; in 3D the transverse value is |(p − a) − ((p − a)·u) u| (not signed).
-    Both vanish for any rigid motion of the straight reference beam.
-    """
-    a, p, b = (np.asarray(v, dtype=float) for v in (a, p, b))
-    chord = b - a
-    c = np.linalg.norm(chord)
-    if c == 0.0:
-        raise ValueError("midpoint_deformation: the beam's end nodes coincide (no chord)")
-    u = chord / c
-    d = p - a
-    along = d @ u
-    if d.size == 2:
-        transverse = d[1] * u[0] - d[0] * u[1]          # d · (−u_y, u_x)
-    else:
-        transverse = np.linalg.norm(d - along * u)
-    return np.array([transverse, along - 0.5 * length])
 
 
 class Model:
@@ -218,36 +146,32 @@ class Model:
     def probe_values(self, x: PETSc.Vec) -> np.ndarray:
         """All probe values, identical on every rank; collective (one Allreduce).
 
-        Row k holds probe k's ``len(columns)`` values; a probe with fewer columns than the
-        widest one (a midpoint_deformation next to 3D positions) is padded with NaN.
-        The node positions are gathered from their owner ranks, so any partition works.
+        Row k holds probe k's ``len(columns)`` values (:mod:`ancf_petsc.probes`); a probe with
+        fewer columns than the widest one (a midpoint_deformation next to 3D positions) is
+        padded with NaN. The observed nodes' coordinates are gathered from their owner ranks,
+        so any partition works.
         """
         if not self.probes:
             return np.zeros((0, self.dofmap.vdim))
         dm = self.dofmap
-        nodes = np.unique(np.concatenate([np.asarray(p.observed_nodes, dtype=np.int64)
-                                          for p in self.probes]))
-        r = self._node_positions(x, nodes)
-        r_ref = self.e_ref.reshape(-1, dm.dofs_per_node)[nodes, : dm.vdim]
-        width = max(len(p.columns) for p in self.probes)
-        out = np.full((len(self.probes), width), np.nan)
-        for k, p in enumerate(self.probes):
-            rows = np.searchsorted(nodes, p.observed_nodes)
-            out[k, : len(p.columns)] = p.value(r[rows], r_ref[rows])
-        return out
+        shape = (-1, dm.dofs_per_node // dm.vdim, dm.vdim)
+        nodes = observed_nodes(self.probes)
+        e = self._node_coordinates(x, nodes).reshape(shape)
+        e_ref = self.e_ref.reshape(-1, dm.dofs_per_node)[nodes].reshape(shape)
+        return probe_table(self.probes, nodes, e, e_ref)
 
-    def _node_positions(self, x: PETSc.Vec, nodes: np.ndarray) -> np.ndarray:
-        """Positions r (len(nodes), vdim) of global ``nodes``, on every rank: each owner
-        rank fills its rows, one Allreduce sums them. Collective."""
+    def _node_coordinates(self, x: PETSc.Vec, nodes: np.ndarray) -> np.ndarray:
+        """All coordinates (len(nodes), dofs_per_node) of global ``nodes``, on every rank:
+        each owner rank fills its rows, one Allreduce sums them. Collective."""
         dm = self.dofmap
-        d, dpn = dm.vdim, dm.dofs_per_node
+        dpn = dm.dofs_per_node
         dm.gather(x, self.e_fixed_loc, self.e_loc)
-        out = np.zeros((len(nodes), d))
+        out = np.zeros((len(nodes), dpn))
         mine = np.flatnonzero(dm.partition.owner[nodes] == dm.partition.rank)
         if mine.size:
             ln = dm.local_node_index(nodes[mine])
             for row, n in zip(mine, ln):
-                out[row] = self.e_loc[n * dpn: n * dpn + d]
+                out[row] = self.e_loc[n * dpn: (n + 1) * dpn]
         total = np.empty_like(out)
         self.comm.tompi4py().Allreduce(out, total)
         return total

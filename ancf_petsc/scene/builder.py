@@ -16,7 +16,9 @@ from ..loads.gravity import Gravity
 from ..loads.point_force import PointForce
 from ..loads.follower_pressure import FollowerPressure
 from ..materials import hooke, mooney_rivlin, neo_hookean
-from ..model import Body, Model, Probe
+from .. import probes
+from ..model import Body, Model
+from ..probes import Probe
 from .errors import SceneError
 from .meshing import make_mesh
 from .nodes import NODE_VECTORS, body_dim, coordinate_offsets, resolve_node, resolve_nodes
@@ -190,17 +192,9 @@ def build_model(scene, comm) -> Model:
 
 
 def make_probe(p: dict, body: Body, table: dict, e_ref, dpn: int, vdim: int) -> Probe:
-    """The model probe of a validated ``[[probes]]`` entry. midpoint_deformation (paper
-    Fig. 19) observes the body's first, middle (index elements / 2) and last node, with L the
-    reference distance of the first and last node."""
-    if p["quantity"] != "midpoint_deformation":
-        return Probe(p["name"], body.global_node(resolve_node(table, p["node"])),
-                     p["quantity"], vdim)
-    first, mid, last = (body.global_node(i) for i in (0, table["elements"] // 2,
-                                                      body.n_nodes - 1))
-    a, b = (e_ref[g * dpn: g * dpn + vdim] for g in (first, last))
-    return Probe(p["name"], mid, p["quantity"], vdim, nodes=(first, mid, last),
-                 length=float(np.linalg.norm(b - a)))
+    """The model probe (:mod:`ancf_petsc.probes`) of a validated ``[[probes]]`` entry."""
+    node = resolve_node(table, p["node"]) if p.get("node") is not None else None
+    return probes.make_probe(p, body, e_ref, dpn, vdim, node)
 
 
 def build_constraints(data, bodies, by_name, e_ref, fixed, vdim, dpn) -> list:
