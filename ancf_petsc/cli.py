@@ -131,7 +131,7 @@ def modes(args, petsc_args) -> int:
 
     from .integrators import IntegrationError, make_integrator
     from .io.results import write_hdf5
-    from .modal import modal_analysis
+    from .modal import NoModes, modal_analysis
     from .scene.builder import build_model
 
     t0 = time.perf_counter()
@@ -147,7 +147,10 @@ def modes(args, petsc_args) -> int:
         except IntegrationError as exc:
             return _fail(str(exc), 1)
         x = keep["x"]
-    res = modal_analysis(model, x, args.modes)
+    try:
+        res = modal_analysis(model, x, args.modes)
+    except NoModes as exc:
+        return _fail(f"modes: {exc}", 2)
     if comm.getRank() == 0:
         summary = {"scene": scene.name, "at": args.at, "ranks": comm.getSize(),
                    "n_coordinates": res["n_coordinates"], "output": out,

@@ -14,6 +14,14 @@ plate models of the paper, a few thousand coordinates), and each mass-normalized
   3D beams, ε_yy of planar beams, ε_zz of plates. It is near 0 for bending, axial and torsion
   modes and near 1 for the coupled cross-section deformation modes that the continuum
   ANCF elements add at high frequency (paper §1, §8).
+
+Constrained models (joints, rigid bodies: C(q, t) = 0 besides the eliminated clamps) have the
+constrained modes: with the columns of N an orthonormal basis of the null space of C_q at e*
+(dense SVD on rank 0), δe = N δp, and the stiffness includes the geometric term of the
+constraint reactions, K + ∂(C_qᵀλ)/∂q with λ the least-squares solution of C_qᵀλ = −R(e*)
+(zero at a load-free configuration; at an equilibrium it is exact); so Nᵀ K N ψ = ω² Nᵀ M N ψ,
+φ = N ψ, and the damping ratios use Nᵀ C N. Zero frequencies are the mechanism's rigid
+degrees of freedom (a driven mechanism has none).
 """
 
 from __future__ import annotations
@@ -54,6 +62,8 @@ def cross_section_fractions(model, shapes: np.ndarray, x_full: np.ndarray) -> np
     kern = KERNELS[dm.vdim]
     h = 1e-7
     for b in model.bodies:
+        if b.geometry.get("rigid"):                   # no strain in a rigid body
+            continue
         mesh = b.geometry["mesh"]
         sl = slice(0, len(b.conn))
         e0_el = b.element.element_vectors(b.nodes_e0, b.conn)
@@ -86,17 +96,77 @@ def full_coordinates(model, x: PETSc.Vec) -> np.ndarray:
     return out
 
 
+class NoModes(ValueError):
+    """The model has no degree of freedom (raised on every rank)."""
+
+
+def constraint_basis(model, x: PETSc.Vec):
+    """(N, H) on rank 0 (None elsewhere): N (n, n − rank C_q) an orthonormal basis of the null
+    space of C_q at ``x`` (t = 0), H = ∂(C_qᵀλ)/∂q (n, n) with λ from C_qᵀλ = −R(x) in the
+    least-squares sense, by central differences of C_q (exact for the affine and bilinear
+    joints of the library: C_q is then affine in q). Collective."""
+    from .assembly.constraint_set import ConstraintSet
+
+    cs = ConstraintSet(model, model.constraints)
+    comm = model.comm.tompi4py()
+    R = x.duplicate()
+    v = x.duplicate()
+    v.set(0.0)
+    model.residual(0.0, x, v, R)
+    sc, Ra = PETSc.Scatter.toZero(R)
+    sc.scatter(R, Ra, addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+    cs.evaluate(0.0, x)
+    Cq = cs.gather_cq_dense()
+    lam = None
+    if comm.rank == 0:
+        import scipy.linalg
+
+        lam = np.linalg.lstsq(Cq.T, -Ra.getArray(), rcond=None)[0]
+        N = scipy.linalg.null_space(Cq, rcond=1e-10)
+    lam = comm.bcast(lam)
+    n = x.getSize()
+    if comm.bcast(N.shape[1] if comm.rank == 0 else None) == 0:
+        cs.destroy()
+        raise NoModes("the constraints leave the scene no degree of freedom: there are no "
+                      "modes (a fully driven mechanism of rigid bodies)")
+    H = np.zeros((n, n)) if comm.rank == 0 else None
+    if np.any(lam != 0.0):
+        h = 1e-6 * max(1.0, x.norm(PETSc.NormType.INFINITY))
+        lo, hi = x.getOwnershipRange()
+        xp = x.duplicate()
+        for j in range(n):
+            cols = []
+            for sign in (1.0, -1.0):
+                x.copy(xp)
+                if lo <= j < hi:
+                    xp.setValue(j, sign * h, addv=PETSc.InsertMode.ADD_VALUES)
+                xp.assemble()
+                cs.evaluate(0.0, xp)
+                d = cs.gather_cq_dense()
+                cols.append(None if d is None else d.T @ lam)
+            if H is not None:
+                H[:, j] = (cols[0] - cols[1]) / (2 * h)
+        xp.destroy()
+    for o in (R, v, Ra, sc):
+        o.destroy()
+    cs.destroy()
+    return (N, H) if comm.rank == 0 else (None, None)
+
+
 def modal_analysis(model, x: PETSc.Vec, n_modes: int = 10):
     """Frequencies, mass-normalized shapes, damping ratios and cross-section fractions.
 
     Returns a dict on rank 0 (None on the other ranks). Collective.
     """
+    if x.getSize() == 0:
+        raise NoModes("every coordinate is clamped: there are no modes")
     x_full = full_coordinates(model, x)
     v = x.duplicate()
     v.set(0.0)
     K, J1 = model.create_mat(), model.create_mat()
     model.jacobian(0.0, x, v, 0.0, 0.0, K)
     model.jacobian(0.0, x, v, 1.0, 0.0, J1)          # K + C
+    N, H = constraint_basis(model, x) if model.constraints else (None, None)
     Kd, J1d, Md = gather_dense(K), gather_dense(J1), gather_dense(model.mass.mat)
     for o in (K, J1, v):
         o.destroy()
@@ -105,13 +175,20 @@ def modal_analysis(model, x: PETSc.Vec, n_modes: int = 10):
     import scipy.linalg
 
     Cd = J1d - Kd
+    if H is not None:
+        Kd = Kd + H
     Ks = 0.5 * (Kd + Kd.T)
     n = Ks.shape[0]
-    k = min(n_modes, n)
-    w2, phi = scipy.linalg.eigh(Ks, Md, subset_by_index=[0, k - 1])
+    if N is not None:                                 # constrained modes: δe = N δp
+        Ks, Md = N.T @ Ks @ N, N.T @ Md @ N
+        Ks, Md = 0.5 * (Ks + Ks.T), 0.5 * (Md + Md.T)
+    k = min(n_modes, Ks.shape[0])
+    w2, psi = scipy.linalg.eigh(Ks, Md, subset_by_index=[0, k - 1])
+    phi = psi if N is None else N @ psi
     omega = np.sqrt(np.clip(w2, 0.0, None))
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = np.where(omega > 0, np.einsum("ik,ij,jk->k", phi, Cd, phi) / (2 * omega), 0.0)
     cross = cross_section_fractions(model, phi, x_full)
     return {"omega": omega, "frequency_hz": omega / (2 * np.pi), "damping_ratio": zeta,
-            "cross_section_fraction": cross, "shapes": phi, "n_coordinates": n}
+            "cross_section_fraction": cross, "shapes": phi, "n_coordinates": n,
+            "n_dof": Ks.shape[0], "n_constraints": 0 if N is None else n - N.shape[1]}

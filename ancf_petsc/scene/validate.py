@@ -197,20 +197,47 @@ origin + i L / n): the bodies midpoint_deformation probes (paper Fig. 19) observ
 
 
 def _probes(root: dict) -> None:
-    """midpoint_deformation observes a straight beam with a node at its midpoint."""
+    """midpoint_deformation observes a straight beam with a node at its midpoint; an element
+    point lies in an existing element of an ANCF body; a 3D radial_displacement has an axis,
+    a planar one none (the dimension pass has checked the vectors' lengths)."""
     bodies = root.get("bodies", {})
+    dim = max((body_dim(b) for b in bodies.values()), default=3)
     for i, p in enumerate(root.get("probes", [])):
+        path, body = _join("probes", i), bodies[p["body"]]
+        if p["element"] is not None:
+            if body["element"] == "rigid":
+                raise SceneError(_join(path, "element"), f"{p['body']!r} is a rigid body "
+                                 "(element points need an ANCF body; use `node` = 0)")
+            n_el = _element_count(body)
+            if p["element"] >= n_el:
+                raise SceneError(_join(path, "element"), f"element index out of range: the "
+                                 f"body has {n_el} elements (valid: 0..{n_el - 1})")
+        if p["quantity"] == "radial_displacement":
+            if dim == 3 and p["axis"] is None:
+                raise SceneError(_join(path, "axis"), "missing required key (a 3D "
+                                                      "radial_displacement needs its axis)")
+            if dim == 2 and p["axis"] is not None:
+                raise SceneError(_join(path, "axis"), "planar scenes measure the distance "
+                                                      "from `center`: no axis")
+            if p["axis"] is not None and not any(p["axis"]):
+                raise SceneError(_join(path, "axis"), "must be a non-zero vector")
         if p["quantity"] != "midpoint_deformation":
             continue
-        body = bodies[p["body"]]
         if body["element"] not in MIDPOINT_ELEMENTS:
-            raise SceneError(_join(_join("probes", i), "body"), f"midpoint_deformation needs "
+            raise SceneError(_join(path, "body"), f"midpoint_deformation needs "
                              f"a beam body ({', '.join(MIDPOINT_ELEMENTS)}); {p['body']!r} is "
                              f"{body['element']!r}")
         if body["elements"] % 2:
             raise SceneError(f"bodies.{p['body']}.elements", f"midpoint_deformation (probe "
                              f"{p['name']!r}) needs a node at the beam's midpoint: an even "
                              f"number of elements (got {body['elements']})")
+
+
+def _element_count(body: dict) -> int:
+    """Number of elements of an ANCF body table."""
+    if body["element"] == "plate":
+        return int(body["divisions"][0] * body["divisions"][1])
+    return int(body["elements"])
 
 
 # ---------------------------------------------------------- structural pass
