@@ -1,0 +1,94 @@
+"""Runs of ``ancf-petsc`` for the reproduction: one subprocess per run, its one-line JSON
+summary kept in ``<out>/runs.json`` (every run, with its command), failures kept as rows with
+their message instead of stopping the reproduction."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+
+# MUMPS's default workspace is too small for the tire's augmented system with the rim's 288
+# attachment equations (FACTOR_OUTMEMORY at t = 0, issue 12 (a)); until the solvers size it
+# themselves the tire runs get a larger one on the command line (never in a scene).
+MUMPS_WORKSPACE = [f"-ancf_{p}mat_mumps_icntl_14" for p in ("", "tlismni_pos_", "tlismni_acc_")]
+
+
+def cli() -> list[str]:
+    exe = pathlib.Path(sys.executable).with_name("ancf-petsc")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "ancf_petsc"]
+
+
+def last_line(text: str) -> str:
+    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else ""
+
+
+def integrator(method: str, t_end: float, dt: float, **keys) -> str:
+    """``--set integrator={...}`` value: the whole integrator table."""
+    items = {"method": method, "t_end": t_end, "dt": dt, **keys}
+    return "{" + ", ".join(f"{k} = {json.dumps(v) if isinstance(v, str) else repr(v)}"
+                           for k, v in items.items()) + "}"
+
+
+class Runner:
+    """Executes and records the runs of one reproduction in ``out_dir``."""
+
+    def __init__(self, out_dir: pathlib.Path, timeout: float | None = None, log=print):
+        self.out = pathlib.Path(out_dir)
+        (self.out / "runs").mkdir(parents=True, exist_ok=True)
+        self.timeout, self.log = timeout, log
+        self.rows: list[dict] = []
+
+    def run(self, rid: str, scene: str, sets=(), petsc=(), mumps=False) -> dict:
+        """``ancf-petsc run examples/<scene>.toml --out runs/<rid>.h5 --set ...``; returns
+        the row (summary keys, ``output``, ``error`` or None, ``process_s``, ``command``)."""
+        out = self.out / "runs" / f"{rid}.h5"
+        args = list(petsc) + [a for k in (MUMPS_WORKSPACE if mumps else ()) for a in (k, "200")]
+        cmd = cli() + ["run", str(EXAMPLES / f"{scene}.toml"), "--out", str(out), "--quiet"]
+        for s in sets:
+            cmd += ["--set", s]
+        cmd += args
+        row = self._execute(rid, cmd, out)
+        row.update(scene=scene, sets=list(sets))
+        return row
+
+    def modes(self, rid: str, scene: str, sets=(), n: int = 100000) -> dict:
+        """``ancf-petsc modes``: the row has ``frequency_hz`` (ascending) and ``omega_max``."""
+        out = self.out / "runs" / f"{rid}_modes.h5"
+        cmd = cli() + ["modes", str(EXAMPLES / f"{scene}.toml"), "--modes", str(n),
+                       "--no-table", "--out", str(out)]
+        for s in sets:
+            cmd += ["--set", s]
+        row = self._execute(rid + "_modes", cmd, out)
+        if row["error"] is None:
+            f = sorted(row["frequency_hz"])
+            row["omega_max"] = 2 * math.pi * f[-1]
+        return row
+
+    def _execute(self, rid, cmd, out) -> dict:
+        self.log(f"  {rid} ...")
+        t0 = time.perf_counter()
+        row = {"id": rid, "output": str(out), "command": " ".join(cmd), "error": None}
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=self.timeout,
+                                 cwd=ROOT)
+        except subprocess.TimeoutExpired:
+            res = None
+            row["error"] = f"timeout after {self.timeout:g} s"
+        row["process_s"] = time.perf_counter() - t0
+        if res is not None and res.returncode != 0:
+            row["error"] = last_line(res.stderr) or f"exit status {res.returncode}"
+        elif res is not None:
+            row.update(json.loads(last_line(res.stdout)))
+        if row["error"]:
+            self.log(f"  {rid}: FAILED: {row['error']}")
+        self.rows.append(row)
+        (self.out / "runs.json").write_text(json.dumps(self.rows, indent=1))
+        return row
