@@ -22,8 +22,8 @@ from .runner import ROOT, Runner, integrator
 
 # (full, quick) simulated time of each group of runs [s]
 SPANS = {
-    "8.2_fig": (1.0, 0.1), "8.2_cpu": (0.1, 0.01),
-    "8.3_fig": (0.3, 0.05), "8.3_cpu": (0.01, 0.002),
+    "8.2_fig": (1.0, 0.1), "8.2_cpu": (0.1, 0.002),
+    "8.3_fig": (0.3, 0.05), "8.3_cpu": (0.002, 0.0002),
     "8.4_fig20": (0.01, 0.002), "8.4_fig21": (0.02, 0.004),
     "8.5_fig": (0.5, 0.05),
     "fig22": (0.01, 0.005), "fig27": (0.02, 0.005),
@@ -145,7 +145,7 @@ def rod(ctx):
             "x-displacement of the mass [m]", "Fig. 6: mass with viscoelastic rod (§5.2)",
             "One fully parameterized beam3d element, 1 kg end mass (not given in the paper). "
             "Navier–Stokes with μ = Gγ acts on the lateral contraction rates too: the "
-            "equivalent damping is 0.454 N s/m (dotted), not the paper's 0.5.", lines=lines))
+            "equivalent damping is 0.454 N s/m (grey dashed), not the paper's 0.5.", lines=lines))
     return {"figures": figs, "tables": [], "claims": claims}
 
 
@@ -233,7 +233,7 @@ def pendulum_moving_base(ctx):
             n = min(len(zd), len(zu))
             claims[f"{law}_tip_max_difference_m"] = float(np.abs(zd[:n] - zu[:n]).max())
             claims[f"{law}_tip_range_m"] = float(np.ptp(zu))
-    tcpu = ctx.span("8.2_cpu") if not ctx.quick else 0.002
+    tcpu = ctx.span("8.2_cpu")
     table, rows = cpu_table(
         ctx, "cpu_8_2", "§8.2 pendulum with moving base, neo-Hookean (paper form): CPU undamped "
         "vs damped (μ = 10 Pa s)", "pendulum_moving_base",

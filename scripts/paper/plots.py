@@ -32,12 +32,12 @@ def time_plot(out, curves, ylabel, title, caption="", reference=None, xlabel="ti
               xlim=None, lines=()):
     """One figure: ``curves`` = dicts(file, probe, column, label, scale=1, offset=0, lw=1);
     ``reference`` = (value, label) for a dashed horizontal line; ``lines`` = (t, y, label)
-    analytical curves (dotted). Failed runs (file None) are listed in the caption instead of
+    analytical curves (black dotted, grey dashed). Failed runs (file None) are listed in the caption instead of
     drawn."""
     fig, ax = plt.subplots(figsize=(7.0, 4.4))
     missing = []
-    for t, y, label in lines:
-        ax.plot(t, y, ":", color="k", lw=1.2, label=label)
+    for j, (t, y, label) in enumerate(lines):
+        ax.plot(t, y, (":", "--")[j % 2], color=("k", "0.55")[j % 2], lw=1.2, label=label)
     for i, c in enumerate(curves):
         if c.get("file") is None:
             missing.append(c["label"])

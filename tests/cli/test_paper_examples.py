@@ -176,7 +176,7 @@ def test_damped_tire_settles_on_the_static_growth(shared_tmp, capsys):
     if not SERIAL:
         return
     last = t >= 0.09
-    assert np.abs(node1[last, 0] - static).max() < 0.01 * static  # 0.8 % measured
+    assert np.abs(node1[last, 0] - static).max() < 0.01 * static  # 0.76 % measured
     early = (t >= 0.02) & (t < 0.03)
     assert np.abs(node1[early, 0] - static).max() > 0.01 * static  # it did vibrate
 
