@@ -21,6 +21,16 @@ modes): omega_max = 2 pi f_max (162 kHz at E = 2e11) and f_2, the second flexibl
   E = 2e10 and 2e11: the midpoint transverse deformation at t_end is within 0.5 % of the
   three other methods with 80 steps, 1.5-5 % with 40, 7-22 % with 20 (second order).
 - Every step is capped at DT_MAX = 1e-3 s (the pendulum's period is about 1.2 s).
+- Beyond the paper (issue 10; chosen with ``--methods``): ``ts_alpha_adaptive`` (error
+  control on the node positions, tol = 1e-5, first step estimated), ``tlismni_hht_newton``
+  (Newton outer loop, dt = 1e-4 s whatever E), ``tlismni_adams_newton`` (Newton outer loop,
+  order 2, tol = 1e-6 on the coordinates).
+
+``--reference`` adds, per E, a converged solution (fixed-step ts_alpha, ρ∞ = 1, REF_STEPS =
+400 steps per period of the second bending mode, at most 1e-5 s; checked against half as many
+steps: the JSON's ``references`` hold both and the Richardson estimate of the reference's own
+error) and each run's error at t_end: ``tip_error`` (distance of the tip positions),
+``transverse_error`` and ``axial_error`` (midpoint deformation, Fig. 19).
 
 A run that fails (non-zero exit, timeout, non-finite probe, pin drifting more than PIN_TOL)
 is reported with its message and gets null; the script exits with status 1 if any did.
@@ -54,19 +64,30 @@ DT_MAX = 1e-3
 PIN_TOL = 1e-6
 
 METHODS = {
-    # method: (fixed integrator keys, step rule, rule parameter)
+    # label: (integrator method, fixed integrator keys, step rule, rule parameter)
     #   "first": dt is the first step of an adaptive method (the parameter)
     #   "stability": dt = parameter / omega_max(E)
     #   "accuracy": dt = 1 / (parameter * f_2(E))
-    "tlismni_adams": ({"tol": 1e-6}, "first", 1e-5),
-    "tlismni_hht": ({"alpha": -0.3}, "stability", 0.5),
-    "explicit_adams": ({"tol": 1e-6}, "first", 1e-5),
-    "ts_alpha": ({"rho_infinity": 0.54}, "accuracy", 80),
+    #   "fixed": dt = the parameter;  "auto": no dt (the method estimates its first step)
+    "tlismni_adams": ("tlismni_adams", {"tol": 1e-6}, "first", 1e-5),
+    "tlismni_hht": ("tlismni_hht", {"alpha": -0.3}, "stability", 0.5),
+    "explicit_adams": ("explicit_adams", {"tol": 1e-6}, "first", 1e-5),
+    "ts_alpha": ("ts_alpha", {"rho_infinity": 0.54}, "accuracy", 80),
+    # beyond the paper (issue 10): not in the default set, chosen with --methods
+    "ts_alpha_adaptive": ("ts_alpha", {"tol": 1e-5}, "auto", None),
+    "tlismni_hht_newton": ("tlismni_hht", {"alpha": -0.3, "outer": "newton"}, "fixed", 1e-4),
+    "tlismni_adams_newton": ("tlismni_adams", {"tol": 1e-6, "outer": "newton", "order": 2,
+                                               "error_components": "coordinates"},
+                             "auto", None),
 }
+PAPER_METHODS = ("tlismni_adams", "tlismni_hht", "explicit_adams", "ts_alpha")
 COUNTERS = ("wall_time_s", "steps_accepted", "steps_rejected", "force_evaluations",
             "jacobian_evaluations", "outer_iterations", "newton_iterations", "inner_loop_calls",
             "repartitions", "stiff_steps", "step_size_min", "step_size_max", "t_final")
-DERIVED = ("transverse_end", "max_abs_transverse", "axial_end", "max_abs_axial", "pin_drift")
+DERIVED = ("transverse_end", "max_abs_transverse", "axial_end", "max_abs_axial", "pin_drift",
+           "tip_error", "transverse_error", "axial_error")
+REF_STEPS = 400
+"""Steps per period of the second bending mode of the reference runs (``--reference``)."""
 
 
 def e_key(young: float) -> str:
@@ -109,15 +130,18 @@ def frequencies(scene, material, young, out_dir) -> dict:
     return {"omega_max": 2 * math.pi * f[-1], "f_2": flexible[1]}
 
 
-def step(method: str, freq: dict) -> float:
-    _, rule, c = METHODS[method]
+def step(label: str, freq: dict) -> float | None:
+    _, _, rule, c = METHODS[label]
+    if rule == "auto":
+        return None
     dt = {"first": lambda: c, "stability": lambda: c / freq["omega_max"],
-          "accuracy": lambda: 1.0 / (c * freq["f_2"])}[rule]()
+          "accuracy": lambda: 1.0 / (c * freq["f_2"]), "fixed": lambda: c}[rule]()
     return min(dt, DT_MAX)
 
 
-def integrator_table(method: str, t_end: float, dt: float) -> str:
-    keys = {"method": method, "t_end": t_end, "dt": dt, **METHODS[method][0]}
+def integrator_table(label: str, t_end: float, dt: float | None) -> str:
+    method, fixed = METHODS[label][0], METHODS[label][1]
+    keys = {"method": method, "t_end": t_end, **({} if dt is None else {"dt": dt}), **fixed}
     return "{" + ", ".join(f"{k} = {json.dumps(v) if isinstance(v, str) else repr(v)}"
                            for k, v in keys.items()) + "}"
 
@@ -137,6 +161,51 @@ def probe_summary(path, probe: str) -> dict:
     if out["pin_drift"] is not None and not out["pin_drift"] <= PIN_TOL:
         raise ValueError(f"joint not held: max |r_pin| = {out['pin_drift']:.3g} m > {PIN_TOL:g}")
     return out
+
+
+def end_values(path, probe: str) -> dict:
+    """Tip position and midpoint deformation at the last recorded time."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return {"t": float(f["time"][-1]), "tip": [float(x) for x in f["probes/tip"][-1]],
+                "midpoint": [float(x) for x in f[f"probes/{probe}"][-1]]}
+
+
+def reference(scene, material, probe, young, t_end, freq, out_dir) -> dict:
+    """A converged solution at t_end: fixed-step ts_alpha with rho_inf = 1 (no numerical
+    damping) at REF_STEPS steps per period of the second bending mode (at most 1e-5 s), and
+    the same at half as many steps; the difference of the two (÷3, second order) estimates
+    the reference's own error."""
+    runs = {}
+    for label, steps in (("fine", REF_STEPS), ("coarse", REF_STEPS / 2)):
+        dt = min(1.0 / (steps * freq["f_2"]), 1e-5 * (1 if label == "fine" else 2))
+        out = out_dir / f"reference_{label}_E{e_key(young)}.h5"
+        table = f'{{method = "ts_alpha", t_end = {t_end!r}, dt = {dt!r}, rho_infinity = 1.0}}'
+        cmd = cli() + ["run", str(scene), "--set", f"materials.{material}.young={young!r}",
+                       "--set", f"integrator={table}", "--set", "output.every=1000000",
+                       "--out", str(out), "--quiet"]
+        print(f"E = {e_key(young)} Pa, reference ({label}, dt = {dt:.3g} s) ...",
+              file=sys.stderr, flush=True)
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise SystemExit(f"reference run failed: {last_line(res.stderr)}")
+        runs[label] = {"dt": dt, **end_values(out, probe),
+                       "wall_time_s": json.loads(last_line(res.stdout))["wall_time_s"]}
+    fine, coarse = runs["fine"], runs["coarse"]
+    est = {k: max(abs(a - b) for a, b in zip(fine[k], coarse[k])) / 3.0
+           for k in ("tip", "midpoint")}
+    return {**fine, "coarse": coarse, "error_estimate": est}
+
+
+def errors(path, probe, ref) -> dict:
+    """|tip − tip_ref| (Euclidean) and the midpoint deformation errors at t_end."""
+    import math
+
+    end = end_values(path, probe)
+    return {"tip_error": math.dist(end["tip"], ref["tip"]),
+            "transverse_error": abs(end["midpoint"][0] - ref["midpoint"][0]),
+            "axial_error": abs(end["midpoint"][1] - ref["midpoint"][1])}
 
 
 def run_one(scene, material, probe, method, young, t_end, dt, out_dir, timeout) -> dict:
@@ -184,13 +253,15 @@ def fmt(v, spec) -> str:
 
 def report(rows, methods, youngs) -> dict:
     """Print the per-run table and the E x method CPU-time matrix; return {E: {m: s}}."""
-    print(f"{'E [Pa]':>8} {'method':<15} {'dt [s]':>9} {'CPU [s]':>9} {'steps':>8} "
-          f"{'rejected':>8} {'force ev.':>10} {'transverse(t_end)':>18} {'max|transverse|':>16}")
+    print(f"{'E [Pa]':>8} {'method':<21} {'dt [s]':>9} {'CPU [s]':>9} {'steps':>8} "
+          f"{'rejected':>8} {'force ev.':>10} {'transverse(t_end)':>18} {'max|transverse|':>16}"
+          f" {'tip error':>10} {'transv. err':>11}")
     for r in rows:
-        print(f"{e_key(r['young']):>8} {r['method']:<15} {r['dt']:>9.3g} "
+        print(f"{e_key(r['young']):>8} {r['method']:<21} {fmt(r['dt'], '9.3g')} "
               f"{fmt(r['wall_time_s'], '9.3f')} {fmt(r['steps_accepted'], '8d')} "
               f"{fmt(r['steps_rejected'], '8d')} {fmt(r['force_evaluations'], '10d')} "
               f"{fmt(r['transverse_end'], '18.6e')} {fmt(r['max_abs_transverse'], '16.6e')}"
+              f" {fmt(r.get('tip_error'), '10.2e')} {fmt(r.get('transverse_error'), '11.2e')}"
               + (f"  FAILED: {r['error']}" if r["error"] else ""))
     seconds = {e_key(y): {m: None for m in methods} for y in youngs}
     for r in rows:
@@ -208,7 +279,12 @@ def parse(argv=None):
     p.add_argument("--t-end", type=float, default=None, help="simulated time (default 1.0)")
     p.add_argument("--young", type=float, nargs="+", default=None,
                    help=f"Young's moduli (default {' '.join(map(e_key, YOUNG))})")
-    p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
+    p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(PAPER_METHODS),
+                   help="labels of the METHODS table (default: the paper's four)")
+    p.add_argument("--reference", action="store_true",
+                   help="also compute a converged reference per E (fixed-step ts_alpha, "
+                        f"rho_inf = 1, {REF_STEPS} steps per period of the second bending mode, "
+                        "checked against half as many) and report each run's error at t_end")
     p.add_argument("--out-dir", type=pathlib.Path, default=ROOT / "results" / "bench_pendulum")
     p.add_argument("--timeout", type=float, default=None, help="seconds per run (default none)")
     p.add_argument("--quick", action="store_true",
@@ -228,19 +304,28 @@ def main(argv=None) -> int:
     args.out_dir.mkdir(parents=True, exist_ok=True)
     material, probe = scene_names(args.scene)
     meta = {"scene": str(args.scene), "t_end": args.t_end, "command": " ".join(sys.argv),
-            "methods": {m: {"settings": METHODS[m][0], "rule": METHODS[m][1],
-                            "parameter": METHODS[m][2]} for m in args.methods},
+            "methods": {m: {"method": METHODS[m][0], "settings": METHODS[m][1],
+                            "rule": METHODS[m][2], "parameter": METHODS[m][3]}
+                        for m in args.methods},
             "dt_max": DT_MAX, "pin_tol": PIN_TOL, "frequencies": {}}
     rows = []
     for young in args.young:
         freq = frequencies(args.scene, material, young, args.out_dir)
         meta["frequencies"][e_key(young)] = freq
+        ref = None
+        if args.reference:
+            ref = reference(args.scene, material, probe, young, args.t_end, freq, args.out_dir)
+            meta.setdefault("references", {})[e_key(young)] = ref
         for method in args.methods:
             dt = step(method, freq)
-            print(f"E = {e_key(young)} Pa, {method}, dt = {dt:.3g} s ...", file=sys.stderr,
+            print(f"E = {e_key(young)} Pa, {method}, dt = "
+                  f"{'auto' if dt is None else format(dt, '.3g')} s ...", file=sys.stderr,
                   flush=True)
-            rows.append(run_one(args.scene, material, probe, method, young, args.t_end, dt,
-                                args.out_dir, args.timeout))
+            row = run_one(args.scene, material, probe, method, young, args.t_end, dt,
+                          args.out_dir, args.timeout)
+            if ref is not None and row["error"] is None:
+                row.update(errors(row["output"], probe, ref))
+            rows.append(row)
             write_outputs(args.out_dir, rows, meta)
     seconds = report(rows, args.methods, args.young)
     print(f"\nfull counters: {args.out_dir / 'bench_pendulum.csv'}, "

@@ -26,7 +26,7 @@ from contextlib import contextmanager
 import numpy as np
 from petsc4py import PETSc
 
-__all__ = ["SMALL_DIRECT", "DirectSolver", "scoped_options", "configure_snes",
+__all__ = ["SMALL_DIRECT", "DirectSolver", "NewtonTest", "scoped_options", "configure_snes",
            "configure_direct", "solver_type_for"]
 
 SMALL_DIRECT = 3000
@@ -89,11 +89,49 @@ def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None):
         pc.setFactorOrdering(PETSc.Mat.OrderingType.NATURAL)
 
 
+class NewtonTest:
+    """Convergence test of the Newton iterations (SNES): PETSc's three tests — ‖F‖ ≤ atol,
+    ‖F‖ ≤ rtol ‖F₀‖, ‖δ‖ ≤ stol ‖x‖ — and the same step test applied to the *predicted* next
+    update δ_{k+1} ≈ ‖δ_k‖² / ‖δ_{k−1}‖ once the updates fall by at least 10 per iteration
+    (quadratic convergence, or the geometric rate of a lagged Jacobian). Stiff models reach
+    the round-off floor of ‖F‖ (1e-6 N for the §8.4 pendulum at E = 2e11, far above
+    rtol ‖F₀‖) after two iterations; PETSc's step test then needs a third whose update is
+    round-off. The prediction ends the iteration there, with the error below stol ‖x‖."""
+
+    def __init__(self, settings):
+        self.rtol, self.atol = settings.newton_rtol, settings.newton_atol
+        self.stol, self.max_it = settings.newton_stol, settings.newton_max_it
+        self.f0 = self.y_prev = None
+
+    def __call__(self, snes, it, norms):
+        xnorm, ynorm, fnorm = norms
+        R = PETSc.SNES.ConvergedReason
+        if not fnorm == fnorm or fnorm == float("inf"):
+            return R.DIVERGED_FUNCTION_NANORINF
+        if it == 0:
+            self.f0, self.y_prev = fnorm, None
+            return R.CONVERGED_FNORM_ABS if fnorm <= self.atol else R.ITERATING
+        if fnorm <= self.atol:
+            return R.CONVERGED_FNORM_ABS
+        if fnorm <= self.rtol * self.f0:
+            return R.CONVERGED_FNORM_RELATIVE
+        if ynorm <= self.stol * xnorm:
+            return R.CONVERGED_SNORM_RELATIVE
+        y_prev, self.y_prev = self.y_prev, ynorm
+        if y_prev and ynorm <= 0.1 * y_prev and ynorm * ynorm / y_prev <= self.stol * xnorm:
+            return R.CONVERGED_SNORM_RELATIVE
+        if it >= self.max_it:
+            return R.DIVERGED_MAX_IT
+        return R.ITERATING
+
+
 def configure_snes(snes: PETSc.SNES, settings, n_global: int):
-    """Newton with line search, the scene's tolerances, a direct solve sized to the system."""
+    """Newton with line search, the scene's tolerances (:class:`NewtonTest`), a direct solve
+    sized to the system."""
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
+    snes.setConvergenceTest(NewtonTest(settings))
     configure_direct(snes.getKSP(), n_global)
 
 

@@ -12,8 +12,9 @@ returns the consistent state (q, q̇, q̈, λ):
    partition (ties included) does not depend on the number of ranks. A rank-deficient C_q
    (redundant constraints) is an error. At every call (``check_condition``) the 1-norm
    condition number of the dependent block C_qd at the guess is estimated; if it exceeds
-   ``cond_max``, or the Newton loop fails, the coordinates are **repartitioned** at the
-   guess (``repartitions`` counts it; the independent values of the guess are kept).
+   max(``cond_max``, 2 × the estimate of the current partition when it was chosen), or the
+   Newton loop fails, the coordinates are **repartitioned** at the guess (``repartitions``
+   counts it; the independent values of the guess are kept).
 2. **Newton on eq. 18** for the dependent coordinates, C_qd Δq_d = −C with the independent
    coordinates fixed; converged when ‖C‖∞ ≤ tol·max(1, ‖q‖∞).
 3. **Eq. 19** for the velocities: C_qd q̇_d = −C_t − C_qi q̇_i at the converged q.
@@ -54,6 +55,9 @@ from .replicated_algebra import ReplicatedAlgebra, SingularBlock
 from .solvers import DirectSolver
 
 __all__ = ["TLISMNICore", "ConsistentState", "TLISMNIError", "condition_1norm"]
+
+HYSTERESIS = 2.0
+"""A repartition needs the condition estimate above max(cond_max, HYSTERESIS × the best)."""
 
 
 class TLISMNIError(RuntimeError):
@@ -221,6 +225,10 @@ class TLISMNICore:
             raise TLISMNIError(f"coordinate partitioning failed: {msg[1]}")
         self._set_partition(msg[1])
         self.cond = float(msg[2])
+        # hysteresis: the next repartition needs cond > max(cond_max, 2 × the best one found),
+        # so a mechanism whose best partition sits near cond_max does not repartition at
+        # every call (the flexible slider crank: best 4.3-5.04 against cond_max = 5)
+        self._cond_limit = max(self.cond_max, HYSTERESIS * self.cond)
         return self.cond
 
     def repartition(self, t, q):
@@ -272,7 +280,7 @@ class TLISMNICore:
         if self.check_condition and self.m:
             self.cs.update_cq(t, self.cs.gather(q_guess))
             self.cond = self.condition()
-            if not self.cond <= self.cond_max:
+            if not self.cond <= self._cond_limit:
                 self.repartitions += 1
                 rep += 1
                 self._partition()
@@ -347,7 +355,7 @@ class TLISMNICore:
                     and self._acc_algebra is self.algebra
                     and isinstance(self.algebra, ReplicatedAlgebra)):
                 return None
-            if self.check_condition and not self.condition() <= self.cond_max:
+            if self.check_condition and not self.condition() <= self._cond_limit:
                 self.repartitions += 1
                 self._partition()
             from .constant_constraints import ConstantConstraints

@@ -201,3 +201,39 @@ def test_newton_hht_one_and_two_ranks_agree():
                       PETSc.COMM_SELF)[3]
     assert text and np.abs(world["tip"] - alone["tip"]).max() < 1e-12
     assert np.abs(world["mid"] - alone["mid"]).max() < 1e-12
+
+
+@pytest.mark.parametrize("table", [
+    '{method="ts_alpha", t_end=0.1, tol=1e-6}',
+    '{method="tlismni_hht", outer="newton", t_end=0.1, dt=1e-4}',
+])
+def test_issue_commands_reach_the_rigid_rod(shared_tmp, capsys, table):
+    """The two commands of issue 10 on the §8.4 pendulum at E = 2e11 (``ancf-petsc run``):
+    the tip within 1e-5 m of the rigid rod at t = 0.1 s."""
+    import h5py
+
+    from ancf_petsc.cli import main
+
+    out = shared_tmp / "steel.h5"
+    status = main(["run", str(example("planar_pendulum.toml")), "--out", str(out), "--quiet",
+                   "--set", "materials.steel.young=2e11", "--set", f"integrator={table}"])
+    capsys.readouterr()
+    assert status == 0
+    PETSc.COMM_WORLD.tompi4py().Barrier()
+    with h5py.File(out, "r") as f:
+        assert f["time"][-1] == pytest.approx(0.1)
+        assert np.abs(f["probes/tip"][-1] - RIGID_TIP_01).max() < 1e-5
+
+
+def test_newton_adams_takes_steps_far_beyond_its_fixed_point_bound():
+    """Fixed step dt = 2e-4 s (AM2 with Newton): h·ω_max ≈ 200, a hundred times the bound of
+    the functional iteration (contraction γ₀ h ω < 1, γ₀ = 1/2); constraints hold, the tip
+    matches the Newton HHT run."""
+    scene = steel('{method="tlismni_adams", outer="newton", order=2, fixed_step=true, '
+                  't_end=0.01, dt=2e-4}')
+    model, _, stats, rec = run_scene(scene)
+    assert 2e-4 * omega_max(model) > 100 * 2.0
+    assert stats.steps_accepted == 50 and stats.steps_rejected == 0
+    _, _, _, hht = run_scene(steel('{method="tlismni_hht", outer="newton", alpha=0.0, '
+                                   't_end=0.01, dt=2e-4}'))
+    assert np.abs(rec["tip"][-1] - hht["tip"][-1]).max() < 1e-6
