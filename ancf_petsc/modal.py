@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
+from .kernels import ELASTIC
+
 
 def gather_dense(A: PETSc.Mat) -> np.ndarray | None:
     """The whole matrix as a dense array on rank 0 (None elsewhere)."""
@@ -44,14 +46,12 @@ CROSS_SECTION = {"beam3d": (1, 2, 5), "beam2d": (1,), "plate": (2,)}
 
 def cross_section_fractions(model, shapes: np.ndarray, x_full: np.ndarray) -> np.ndarray:
     """Cross-section share of ∫|δε|² dV0 of each mode (serial, on the whole mesh)."""
-    from .scene.builder import KERNELS
-
     dm = model.dofmap
     eq = dm.partition.eq
     free = eq >= 0
     num = np.zeros(shapes.shape[1])
     den = np.zeros(shapes.shape[1])
-    kern = KERNELS[dm.vdim]
+    kern = ELASTIC[dm.vdim]
     h = 1e-7
     for b in model.bodies:
         mesh = b.geometry["mesh"]

@@ -210,9 +210,7 @@ class Model:
             o.destroy()
         self.residual_calls = self.jacobian_calls = 0
         for t in self.terms:
-            t.calls = 0
-            if hasattr(t, "tangent_calls"):
-                t.tangent_calls = 0
+            t.reset_counters()
 
     # ------------------------------------------------------------------ output
     def probe_values(self, x: PETSc.Vec) -> np.ndarray:
@@ -266,7 +264,7 @@ class Model:
         else:
             vals[:] = 0.0
         for term in self.terms:
-            if hasattr(term, "add_jacobian"):
+            if term.has_tangent:
                 term.add_jacobian(t, self.e_loc, self.edot_loc, vals,
                                   self._offsets[term.block.name], shift_v)
         EV_JACOBIAN.end()

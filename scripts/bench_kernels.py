@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Benchmark of the element kernels (continuum, continuum2d, viscous, pressure) on one core.
+"""Benchmark of the kernels (elastic3d, elastic2d, viscous3d, viscous2d, pressure) on one core.
 
 Best-of-N wall time per element and per quadrature point of the internal force and its tangent
 on a 10⁴-element mesh with a small random deformation (and random rates for the viscous laws):
@@ -51,11 +51,12 @@ try:                                   # run from a source checkout without inst
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ancf_petsc.elements import (  # noqa: E402
-    beam2d, beam3d, continuum, continuum2d, plate, plate_meshes, viscous, viscous2d)
+from ancf_petsc.elements import beam2d, beam3d, plate, plate_meshes  # noqa: E402
+from ancf_petsc.kernels import elastic2d, elastic3d, viscous2d, viscous3d  # noqa: E402
 from ancf_petsc.loads import pressure  # noqa: E402
-from ancf_petsc.materials import mooney_rivlin, neo_hookean  # noqa: E402
+from ancf_petsc.materials import laws, mooney_rivlin, neo_hookean  # noqa: E402
 from ancf_petsc.materials.hooke import lame  # noqa: E402
+from ancf_petsc.materials.plane import plane_params  # noqa: E402
 from ancf_petsc.materials.kelvin_voigt import kelvin_voigt_params  # noqa: E402
 from ancf_petsc.materials.navier_stokes import navier_stokes_params  # noqa: E402
 
@@ -72,18 +73,18 @@ PEER_SHELL = {"force_us": 3.6, "tangent_us": 98.0, "points": 32}    # the C++ pe
 STEEL = (2.0e11, 0.3)
 MU10, MU01, K_PENALTY = 0.8e6, 0.2e6, 1.0e9
 HYPERELASTIC_LAWS = {
-    "neo_hookean_isochoric": (continuum.LAW_NEO_HOOKEAN_ISOCHORIC,
+    "neo_hookean_isochoric": (laws.code("neo_hookean", "isochoric"),
                               neo_hookean.params(2.0 * (MU10 + MU01), K_PENALTY)),
-    "neo_hookean_paper": (continuum.LAW_NEO_HOOKEAN_PAPER,
+    "neo_hookean_paper": (laws.code("neo_hookean", "paper"),
                           neo_hookean.params(2.0 * (MU10 + MU01), K_PENALTY)),
-    "mooney_rivlin_isochoric": (continuum.LAW_MOONEY_RIVLIN_ISOCHORIC,
+    "mooney_rivlin_isochoric": (laws.code("mooney_rivlin", "isochoric"),
                                 mooney_rivlin.params(MU10, MU01, K_PENALTY)),
-    "mooney_rivlin_paper": (continuum.LAW_MOONEY_RIVLIN_PAPER,
+    "mooney_rivlin_paper": (laws.code("mooney_rivlin", "paper"),
                             mooney_rivlin.params(MU10, MU01, K_PENALTY)),
 }
 VISCOUS_LAWS = {
-    "navier_stokes": (viscous.VISCOUS_NAVIER_STOKES, navier_stokes_params(1.0e3, 0.0)),
-    "kelvin_voigt": (viscous.VISCOUS_KELVIN_VOIGT, kelvin_voigt_params(*STEEL, 3e-5, 1e-5)),
+    "navier_stokes": (laws.DAMPING["navier_stokes"].code, navier_stokes_params(1.0e3, 0.0)),
+    "kelvin_voigt": (laws.DAMPING["kelvin_voigt"].code, kelvin_voigt_params(*STEEL, 3e-5, 1e-5)),
 }
 
 
@@ -168,7 +169,7 @@ def plate_problem(mesh, rule, seed=0):
 # --------------------------------------------------------------------------- kernel benches
 
 def bench_law(problem, kernels, law, params, rule, repeat):
-    """Force and tangent (`kernels` = continuum or continuum2d) of one elastic law."""
+    """Force and tangent (`kernels` = elastic3d or elastic2d) of one elastic law."""
     e_nv, cnv, G, wdet = problem
     ne, nq, na, dim = G.shape
     Q = np.empty((ne, na, dim))
@@ -180,7 +181,7 @@ def bench_law(problem, kernels, law, params, rule, repeat):
     return entry(t_f, t_k, ne, nq, rule)
 
 
-def bench_viscous(problem, kernels, model, params, rule, repeat):
+def bench_viscous(problem, kernels, damping_law, params, rule, repeat):
     """viscous_forces and viscous_tangents (∂Q_v/∂e and ∂Q_v/∂ė) of one damping law."""
     e_nv, cnv, G, wdet = problem
     ne, nq, na, dim = G.shape
@@ -188,12 +189,12 @@ def bench_viscous(problem, kernels, model, params, rule, repeat):
     Q = np.empty((ne, na, dim))
     K_de = np.empty((ne, dim * na, dim * na))
     K_ded = np.empty_like(K_de)
-    t_f = best_time(lambda: kernels.viscous_forces(e_nv, ed_nv, cnv, G, wdet, model, params, Q),
+    t_f = best_time(lambda: kernels.viscous_forces(e_nv, ed_nv, cnv, G, wdet, damping_law, params, Q),
                     repeat)
-    t_k = best_time(lambda: kernels.viscous_tangents(e_nv, ed_nv, cnv, G, wdet, model, params,
+    t_k = best_time(lambda: kernels.viscous_tangents(e_nv, ed_nv, cnv, G, wdet, damping_law, params,
                                                      K_de, K_ded), repeat)
     if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(K_de)) and np.all(np.isfinite(K_ded))):
-        raise RuntimeError(f"non-finite viscous kernel output (model {model})")
+        raise RuntimeError(f"non-finite viscous kernel output (damping law {damping_law})")
     return entry(t_f, t_k, ne, nq, rule)
 
 
@@ -229,32 +230,32 @@ def bench_pressure(mesh, repeat, rule=PRESSURE_RULE, p=2.0e5):
 
 def bench_beam3d(n_elements=10000, repeat=7):
     """-> {"beam3d": {...}}: Hooke over BEAM3D_RULES, other laws at BEAM3D_HEADLINE."""
-    fam = {"hooke": bench_rules(lambda r: beam3d_problem(n_elements, r), continuum,
-                                continuum.LAW_HOOKE, np.array(lame(*STEEL)), BEAM3D_RULES,
+    fam = {"hooke": bench_rules(lambda r: beam3d_problem(n_elements, r), elastic3d,
+                                laws.HOOKE, np.array(lame(*STEEL)), BEAM3D_RULES,
                                 BEAM3D_HEADLINE, repeat)}
     prob = beam3d_problem(n_elements, BEAM3D_HEADLINE)
     for name, (law, params) in HYPERELASTIC_LAWS.items():
-        fam[name] = bench_law(prob, continuum, law, params, BEAM3D_HEADLINE, repeat)
-    for name, (model, params) in VISCOUS_LAWS.items():
-        fam[name] = bench_viscous(prob, viscous, model, params, BEAM3D_HEADLINE, repeat)
+        fam[name] = bench_law(prob, elastic3d, law, params, BEAM3D_HEADLINE, repeat)
+    for name, (damping, params) in VISCOUS_LAWS.items():
+        fam[name] = bench_viscous(prob, viscous3d, damping, params, BEAM3D_HEADLINE, repeat)
     return {"beam3d": fam}
 
 
 def bench_beam2d(n_elements=10000, repeat=7):
     """-> {"beam2d": {...}}: plane-stress Hooke over BEAM2D_RULES; plane-strain Hooke, the
-    hyperelastic laws (plane strain; planar code = 3D code + 1) and the planar damping laws
+    hyperelastic laws (plane strain; the codes of the 3D laws) and the planar damping laws
     at BEAM2D_HEADLINE."""
-    params = continuum2d.hooke_params(*STEEL)
-    fam = {"hooke": bench_rules(lambda r: beam2d_problem(n_elements, r), continuum2d,
-                                continuum2d.LAW_HOOKE_PLANE_STRESS, params, BEAM2D_RULES,
-                                BEAM2D_HEADLINE, repeat)}
+    lame3 = lame(*STEEL)
+    fam = {"hooke": bench_rules(lambda r: beam2d_problem(n_elements, r), elastic2d, laws.HOOKE,
+                                plane_params(lame3, "stress"), BEAM2D_RULES, BEAM2D_HEADLINE,
+                                repeat)}
     prob = beam2d_problem(n_elements, BEAM2D_HEADLINE)
-    fam["hooke_plane_strain"] = bench_law(prob, continuum2d, continuum2d.LAW_HOOKE_PLANE_STRAIN,
-                                          params, BEAM2D_HEADLINE, repeat)
+    fam["hooke_plane_strain"] = bench_law(prob, elastic2d, laws.HOOKE,
+                                          plane_params(lame3, "strain"), BEAM2D_HEADLINE, repeat)
     for name, (law, hparams) in HYPERELASTIC_LAWS.items():
-        fam[name] = bench_law(prob, continuum2d, law + 1, hparams, BEAM2D_HEADLINE, repeat)
-    for name, (model, vparams) in VISCOUS_LAWS.items():
-        fam[name] = bench_viscous(prob, viscous2d, model, vparams, BEAM2D_HEADLINE, repeat)
+        fam[name] = bench_law(prob, elastic2d, law, hparams, BEAM2D_HEADLINE, repeat)
+    for name, (damping, vparams) in VISCOUS_LAWS.items():
+        fam[name] = bench_viscous(prob, viscous2d, damping, vparams, BEAM2D_HEADLINE, repeat)
     return {"beam2d": fam}
 
 
@@ -262,13 +263,13 @@ def bench_plate(n_elements=10000, repeat=7):
     """-> {"plate": {...}}: Hooke over PLATE_RULES, the hyperelastic and damping laws at
     PLATE_HEADLINE, and the pressure load, on a tire carcass of ≈ n_elements elements."""
     mesh = tire_mesh(n_elements)
-    fam = {"hooke": bench_rules(lambda r: plate_problem(mesh, r), continuum, continuum.LAW_HOOKE,
+    fam = {"hooke": bench_rules(lambda r: plate_problem(mesh, r), elastic3d, laws.HOOKE,
                                 np.array(lame(*STEEL)), PLATE_RULES, PLATE_HEADLINE, repeat)}
     prob = plate_problem(mesh, PLATE_HEADLINE)
     for name, (law, params) in HYPERELASTIC_LAWS.items():
-        fam[name] = bench_law(prob, continuum, law, params, PLATE_HEADLINE, repeat)
-    for name, (model, params) in VISCOUS_LAWS.items():
-        fam[name] = bench_viscous(prob, viscous, model, params, PLATE_HEADLINE, repeat)
+        fam[name] = bench_law(prob, elastic3d, law, params, PLATE_HEADLINE, repeat)
+    for name, (damping, params) in VISCOUS_LAWS.items():
+        fam[name] = bench_viscous(prob, viscous3d, damping, params, PLATE_HEADLINE, repeat)
     del prob
     fam["pressure"] = bench_pressure(mesh, repeat)
     return {"plate": fam}

@@ -2,6 +2,8 @@
 
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+
 
 @njit(cache=True)
 def gather_free(x_lf, e_fixed, free_ldofs, free_lf, out):
@@ -12,9 +14,9 @@ def gather_free(x_lf, e_fixed, free_ldofs, free_lf, out):
 
 
 @njit(cache=True)
-def scatter_add(f_lf, lf_of_ldof, ldofs, values):
-    """f_lf[lf_of_ldof[ldofs[k]]] += values[k], skipping fixed (negative) entries."""
+def scatter_add(f_lf, lf_of_ldof, ldofs, values, scale=1.0):
+    """f_lf[lf_of_ldof[ldofs[k]]] += scale · values[k], skipping fixed (negative) entries."""
     for k in range(ldofs.size):
         i = lf_of_ldof[ldofs[k]]
         if i >= 0:
-            f_lf[i] += values[k]
+            f_lf[i] += scale * values[k]

@@ -15,9 +15,13 @@ attaches the position only (a spherical joint to the body point ū).
 
 import numpy as np
 
+from ..scene.errors import SceneError
+from ..scene.kinds import BOOL, IDENT, NODE
+from ..scene.spec import Field, Variant
 from .base import AffineConstraint
+from .joint import JointType
 
-__all__ = ["RigidAttachment"]
+__all__ = ["RigidAttachment", "ATTACHMENT"]
 
 
 class RigidAttachment(AffineConstraint):
@@ -61,3 +65,34 @@ class RigidAttachment(AffineConstraint):
         G_bar = np.linalg.solve(A, q_node[1:].T)
         return cls(ref_node, node, u_bar, dim, G_bar=G_bar, gradients=gradients,
                    dofs_per_node=q_ref.size)
+
+
+# ------------------------------------------------------------------ scene joint "attachment"
+
+def _check(c, path, dim, bodies):
+    if bodies[c["body"]]["element"] != "rigid":
+        raise SceneError(f"{path}.body", f"{c['body']!r} is not a rigid body (nodes are "
+                                         "attached to rigid bodies)")
+    if c["target"] == c["body"]:
+        raise SceneError(f"{path}.target", "a body cannot be attached to itself")
+
+
+def _build(c, sites):
+    ref = sites.reference_node(c["body"])
+    return [RigidAttachment.from_configuration(ref, int(g), sites.coordinates(ref),
+                                               sites.coordinates(int(g)), sites.dim,
+                                               gradients=c["gradients"])
+            for g in sites.nodes(c["target"], c["node"])]
+
+
+ATTACHMENT = JointType(Variant(
+    "Rigid attachment of nodes to a rigid body, holding their initial relative "
+    "configuration: position (d equations) and, by default, gradients (d^2 more).",
+    fields=(Field("body", IDENT, "Name of the rigid body.", ref="bodies"),
+            Field("target", IDENT, "Name of the body whose nodes are attached.",
+                  ref="bodies"),
+            Field("node", NODE, "Attached node of `target`, or a node set (e.g. "
+                  "\"bead0\").", node_of="target", node_set=True),
+            Field("gradients", BOOL, "Attach the gradients too (false: position "
+                  "only, a spherical joint to the body).", default=True))),
+    _build, sites=(), check=_check)

@@ -15,12 +15,15 @@ so that d²C/dt² = C_q q̈ − Q_c along any motion q(t).
 Two algebraic shapes cover every joint family of this package, and each gets its derivatives
 in closed form once, here:
 
-* ``AffineConstraint``: C = B(t) q − g(t). Then C_q = B, C_t = Ḃ q − ġ and
-  Q_c = −2 Ḃ q̇ − B̈ q + g̈ (clamps, pins, spherical joints, sliders, rigid attachments, prescribed
-  motion, the crank driver, and the ground-axis part of a revolute joint).
+* ``AffineConstraint``: C = B(t) q − g(t). Then C_q = B, C_t = Ḃ q − ġ,
+  Q_c = −2 Ḃ q̇ − B̈ q + g̈ and no Hessian (pins, spherical joints, sliders, rigid attachments,
+  prescribed motion, the crank driver, and the ground-axis part of a revolute joint).
 * ``BilinearConstraint``: C_k = (P_k q)·(R_k q) − c_k with constant selectors P_k, R_k (d × n_sub).
-  Then C_q,k = (P_k q)ᵀ R_k + (R_k q)ᵀ P_k, C_t = 0 and Q_c,k = −2 (P_k q̇)·(R_k q̇)
-  (orthonormality of a reference node, the axis part of a node-to-node revolute joint).
+  Then C_q,k = (P_k q)ᵀ R_k + (R_k q)ᵀ P_k, C_t = 0, Q_c,k = −2 (P_k q̇)·(R_k q̇) and the
+  constant Hessian P_kᵀR_k + R_kᵀP_k (orthonormality of a reference node, the axis part of a
+  node-to-node revolute joint).
+
+A joint of another shape implements the five methods itself (e.g. `distance`).
 
 Node-local linear maps use the *selector* S(c) = cᵀ ⊗ I_d (d × dofs_per_node) with one
 coefficient per node vector: c = (1, ū) gives the material point r + A ū of a rigid frame
@@ -154,6 +157,12 @@ class Constraint(ABC):
     def Q_c(self, qs, qsdot, t=0.0):
         """Q_c = −(C_q q̇)_q q̇ − 2 C_qt q̇ − C_tt (n_eq,), so that C_q q̈ = Q_c (eq. 17)."""
 
+    def hessians(self) -> list[tuple[int, np.ndarray]]:
+        """[(row, ∂²C_row/∂qs²)] for the rows with a nonzero second derivative, each a constant
+        (n_sub, n_sub) matrix (the Newton tangent of ts_alpha needs ∂(C_qᵀλ)/∂q); [] when C is
+        affine in q. A constraint whose second derivative is not constant has none."""
+        raise NotImplementedError(f"{self.name}: no closed-form (constant) Hessian")
+
     def __repr__(self):
         return f"{type(self).__name__}(nodes={self.nodes}, dim={self.dim}, n_eq={self.n_eq})"
 
@@ -191,6 +200,10 @@ class AffineConstraint(Constraint):
         _, Bd, Bdd = self.B_of(t)
         return -2.0 * (Bd @ self._sub(qsdot)) - Bdd @ self._sub(qs) + self.g_of(t)[2]
 
+    def hessians(self):
+        """Affine in q: no second derivative."""
+        return []
+
 
 class BilinearConstraint(Constraint):
     """C_k = (P_k qs)·(R_k qs) − c_k with selectors P, R (n_eq, d, n_sub) and constants c."""
@@ -214,6 +227,12 @@ class BilinearConstraint(Constraint):
     def Q_c(self, qs, qsdot, t=0.0):
         v = self._sub(qsdot)
         return -2.0 * np.einsum("ki,ki->k", self.P @ v, self.R @ v)
+
+    def hessians(self):
+        """∂²C_k/∂qs² = P_kᵀR_k + R_kᵀP_k, constant, for every row k."""
+        H = np.einsum("kdi,kdj->kij", self.P, self.R)
+        H = H + H.transpose(0, 2, 1)
+        return [(k, H[k]) for k in range(self.n_eq)]
 
 
 class ConstraintStack(Constraint):
@@ -239,3 +258,11 @@ class ConstraintStack(Constraint):
 
     def Q_c(self, qs, qsdot, t=0.0):
         return np.concatenate([p.Q_c(qs, qsdot, t) for p in self.parts])
+
+    def hessians(self):
+        """The parts' Hessians, rows offset by the equations of the parts before them."""
+        out, offset = [], 0
+        for p in self.parts:
+            out += [(offset + r, H) for r, H in p.hessians()]
+            offset += p.n_eq
+        return out

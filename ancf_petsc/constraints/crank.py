@@ -19,9 +19,13 @@ The same equation drives an ANCF node: its gradient keeps the direction u(t), an
 
 import numpy as np
 
-from .base import AffineConstraint, orthonormal_complement, selector, embed
+from ..scene.errors import SceneError
+from ..scene.kinds import FLOAT, IDENT, NODE, VEC3
+from ..scene.spec import OPTIONAL, Field, Variant
+from .base import AffineConstraint, embed, orthonormal_complement, selector
+from .joint import JointType
 
-__all__ = ["CrankDriver"]
+__all__ = ["CrankDriver", "CRANK"]
 
 
 class CrankDriver(AffineConstraint):
@@ -75,3 +79,40 @@ class CrankDriver(AffineConstraint):
         n = -np.sin(th) * self.e1 + np.cos(th) * self.e2
         u = np.cos(th) * self.e1 + np.sin(th) * self.e2
         return (n[None, :] @ self._S, -w * u[None, :] @ self._S, -w * w * n[None, :] @ self._S)
+
+
+# ------------------------------------------------------------------ scene joint "crank"
+
+def _check(c, path, dim, bodies):
+    if bodies[c["body"]]["element"] != "rigid" and c["node"] is None:
+        raise SceneError(f"{path}.node", "missing required key (the node of "
+                         f"ANCF body {c['body']!r})")
+    if dim == 3 and c["axis"] is None:
+        raise SceneError(f"{path}.axis", "missing required key (a 3D crank turns about an "
+                                         "axis)")
+    if dim == 2:
+        for k in ("axis", "reference"):
+            if c[k] is not None:
+                raise SceneError(f"{path}.{k}", "a planar crank turns about z")
+
+
+def _build(c, sites):
+    return [CrankDriver(sites.node(c), c["omega"], sites.dim, theta0=c["theta0"],
+                        axis=c["axis"], reference=c["reference"],
+                        dofs_per_node=sites.dofs_per_node)]
+
+
+CRANK = JointType(Variant(
+    "Crank driver (rheonomic, 1 equation): the first body axis a1 (r_x) of the body's "
+    "node turns at constant rate, along cos(theta) e1 + sin(theta) e2 with "
+    "theta = theta0 + omega t (2D: e1, e2 the global x, y axes).",
+    fields=(Field("body", IDENT, "Name of the driven body.", ref="bodies"),
+            Field("node", NODE, "ANCF bodies: the driven node (rigid: omitted).",
+                  default=OPTIONAL, node_of="body"),
+            Field("omega", FLOAT, "Angular velocity.", unit="rad/s"),
+            Field("theta0", FLOAT, "Angle at t = 0.", unit="rad", default=0.0),
+            Field("axis", VEC3, "3D only (required there): rotation axis.",
+                  default=OPTIONAL),
+            Field("reference", VEC3, "3D only: direction of theta = 0 (default: a "
+                  "normal of the axis).", default=OPTIONAL))),
+    _build, sites=(), check=_check)

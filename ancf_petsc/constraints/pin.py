@@ -10,9 +10,13 @@ reference node (exact), or the first-order point r + r_x ū₁ + … of an ANCF 
 
 import numpy as np
 
+from ..scene.fields import site_fields
+from ..scene.kinds import SPACE
+from ..scene.spec import OPTIONAL, Field, Variant
 from .base import AffineConstraint
+from .joint import JointType
 
-__all__ = ["Pin"]
+__all__ = ["Pin", "PIN"]
 
 
 class Pin(AffineConstraint):
@@ -29,3 +33,19 @@ class Pin(AffineConstraint):
         self.n_eq = dim
         self.B = self._point(0, self.u)
         self.g = self.point.copy()
+
+
+# ------------------------------------------------------------------ scene joint "pin"
+
+def _build(c, sites):
+    g, u, pos = sites.site(c)
+    ground = pos if c["ground"] is None else c["ground"]
+    return [Pin(g, ground, sites.dim, u=u, dofs_per_node=sites.dofs_per_node)]
+
+
+PIN = JointType(Variant(
+    "A body point held at a ground point (d equations): the planar revolute joint to "
+    "ground in 2D, the spherical joint to ground in 3D.",
+    fields=site_fields("", "pinned") + (
+        Field("ground", SPACE, "Ground point (default: the point's initial "
+              "position).", unit="m", default=OPTIONAL),)), _build)

@@ -10,9 +10,16 @@ the listed components (local indices, layout [r, r_x, r_y, (r_z)]).
 
 import numpy as np
 
+from ..scene.checks import Each
+from ..scene.errors import SceneError
+from ..scene.fields import body_field
+from ..scene.kinds import FLOAT, NODE, STRINGS
+from ..scene.nodes import coordinate_offsets, node_coordinate
+from ..scene.spec import OPTIONAL, Field, Variant
 from .base import AffineConstraint
+from .joint import JointType
 
-__all__ = ["PrescribedMotion"]
+__all__ = ["PrescribedMotion", "PRESCRIBED"]
 
 
 class PrescribedMotion(AffineConstraint):
@@ -42,3 +49,41 @@ class PrescribedMotion(AffineConstraint):
 
     def g_of(self, t):
         return self.trajectory(t)
+
+
+# ------------------------------------------------------------------ scene joint "prescribed"
+
+def _check(c, path, dim, bodies):
+    try:
+        coordinate_offsets(c["coordinates"], dim, dim + 1)
+    except SceneError as err:
+        raise SceneError(f"{path}.coordinates", err.problem) from None
+
+
+def _build(c, sites):
+    d = sites.dim
+    g = sites.node(c)
+    comps = np.asarray(coordinate_offsets(c["coordinates"], d, d + 1), int)
+    offset = (sites.coordinates(g)[comps] - c["amplitude"] * np.sin(c["phase"])
+              if c["offset"] is None else c["offset"])
+    return [PrescribedMotion(g, comps, d, offset=offset, amplitude=c["amplitude"],
+                             omega=c["omega"], phase=c["phase"], velocity=c["velocity"],
+                             dofs_per_node=sites.dofs_per_node)]
+
+
+PRESCRIBED = JointType(Variant(
+    "Prescribed motion of node coordinates (rheonomic): q = offset + velocity t + "
+    "amplitude sin(omega t + phase) for each listed coordinate.",
+    fields=(body_field("holding the node"),
+            Field("node", NODE, "The driven node (rigid body: 0).", node_of="body"),
+            Field("coordinates", STRINGS, "Driven coordinates: node vectors or single "
+                  "components, e.g. ['r.x'] (as for clamps).",
+                  check=Each(node_coordinate)),
+            Field("offset", FLOAT, "Offset x0 (default: each coordinate's initial "
+                  "value minus amplitude sin(phase), so the motion starts from the "
+                  "initial configuration).", default=OPTIONAL),
+            Field("velocity", FLOAT, "Constant rate.", default=0.0),
+            Field("amplitude", FLOAT, "Amplitude of the harmonic part.", default=0.0),
+            Field("omega", FLOAT, "Circular frequency.", unit="rad/s", default=0.0),
+            Field("phase", FLOAT, "Phase.", unit="rad", default=0.0))),
+    _build, sites=(), check=_check)

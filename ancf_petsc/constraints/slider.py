@@ -17,9 +17,14 @@ leaves the stretches free. All equations are affine: C_t = 0, Q_c = 0 (eq. 17).
 
 import numpy as np
 
+from ..scene.errors import SceneError
+from ..scene.fields import site_fields
+from ..scene.kinds import SPACE
+from ..scene.spec import OPTIONAL, Field, Variant
 from .base import AffineConstraint, orthonormal_complement
+from .joint import JointType
 
-__all__ = ["Slider", "Prismatic"]
+__all__ = ["Slider", "Prismatic", "SLIDER", "PRISMATIC"]
 
 
 class Slider(AffineConstraint):
@@ -61,3 +66,37 @@ class Prismatic(Slider):
     def __init__(self, node, point, direction, dim, u=None, orientation=None, dofs_per_node=None):
         super().__init__(node, point, direction, dim, u=u, prismatic=True,
                          orientation=orientation, dofs_per_node=dofs_per_node)
+
+
+# ------------------------------------------------------------------ scene joints "slider", "prismatic"
+
+def _check(c, path, dim, bodies):
+    if not any(c["direction"]):
+        raise SceneError(f"{path}.direction", "must be a non-zero vector")
+
+
+def _build_slider(c, sites):
+    g, u, pos = sites.site(c)
+    p0 = pos if c["line_point"] is None else c["line_point"]
+    return [Slider(g, p0, c["direction"], sites.dim, u=u, dofs_per_node=sites.dofs_per_node)]
+
+
+def _build_prismatic(c, sites):
+    g, u, pos = sites.site(c)
+    p0 = pos if c["line_point"] is None else c["line_point"]
+    return [Prismatic(g, p0, c["direction"], sites.dim, u=u, orientation=sites.frame(g),
+                      dofs_per_node=sites.dofs_per_node)]
+
+
+def _line_fields():
+    return site_fields("", "sliding") + (
+        Field("direction", SPACE, "Direction of the line."),
+        Field("line_point", SPACE, "A point of the line (default: the body point's "
+              "initial position).", unit="m", default=OPTIONAL))
+
+
+SLIDER = JointType(Variant("Body point on a fixed ground line (d - 1 equations).",
+                           fields=_line_fields()), _build_slider, check=_check)
+PRISMATIC = JointType(Variant(
+    "Slider whose body frame keeps its initial orientation (2D: 2 equations, 3D: 5).",
+    fields=_line_fields()), _build_prismatic, check=_check)

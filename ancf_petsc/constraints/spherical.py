@@ -8,9 +8,12 @@ offsets ū are body-frame coordinates of the joint point on each node's frame (e
 reference node, the first-order Taylor point for an ANCF node).
 """
 
+from ..scene.fields import site_fields
+from ..scene.spec import Variant
 from .base import AffineConstraint
+from .joint import JointType
 
-__all__ = ["Spherical"]
+__all__ = ["Spherical", "SPHERICAL"]
 
 
 class Spherical(AffineConstraint):
@@ -25,3 +28,17 @@ class Spherical(AffineConstraint):
         self.u_i, self.u_j = u_i, u_j
         self.n_eq = dim
         self.B = self._point(0, u_i) - self._point(1, u_j)
+
+
+# ------------------------------------------------------------------ scene joint "spherical"
+
+def _build(c, sites):
+    (g1, u1, _), (g2, u2, _) = sites.site(c), sites.site(c, "2")
+    return [Spherical(g1, g2, sites.dim, u_i=u1, u_j=u2, dofs_per_node=sites.dofs_per_node)]
+
+
+SPHERICAL = JointType(Variant(
+    "Spherical joint (2D: planar revolute joint) between two bodies: coincident "
+    "points (d equations).",
+    fields=site_fields("", "of the first side") + site_fields("2", "of the second side")),
+    _build, sites=("", "2"))

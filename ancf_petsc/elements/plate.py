@@ -29,6 +29,7 @@ import functools
 import numpy as np
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 from .connectivity import gather_node_vectors
 from .connectivity import node_vector_connectivity as _node_vector_connectivity
 from .quadrature import box_rule, gauss_legendre

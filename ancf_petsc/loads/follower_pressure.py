@@ -7,51 +7,35 @@ It depends on the configuration, so Newton needs its (non-symmetric) tangent ∂
 
 from __future__ import annotations
 
-import numpy as np
-
-from ..assembly.scatter import scatter_add
+from ..assembly.term import ElementTerm
 from . import pressure
 from .ramps import load_factor
 
 SIGN = {"inner": 1.0, "outer": -1.0}
 
 
-class FollowerPressure:
+class FollowerPressure(ElementTerm):
+    """External follower pressure f(t) p on a face of every element of a plate block."""
+
     kind = "external"
-    needs_velocity = False
+    needs_time = True
 
     def __init__(self, name, block, sizes, thickness, face, p, ramp="constant", t0=None,
                  rule=(5, 5)):
-        self.name, self.block = name, block
-        self.p, self.sign = float(p), SIGN[face]
+        super().__init__(name, block, 3)
+        self.p, self.face_sign = float(p), SIGN[face]
         self.ramp, self.t0 = ramp, t0
         self.S, self.dSu, self.dSv, self.w = pressure.face_data(sizes, thickness, face, rule)
-        n, na = block.conn_nv.shape
-        self._Q = np.zeros((n, na, 3))
-        self._K = None
-        self.calls = 0
-        self.tangent_calls = 0
 
-    def add_residual(self, t, e_loc, edot_loc, r_lf, dofmap):
-        """R −= f(t) Q_p(e)."""
-        self.calls += 1
-        if len(self.block) == 0:
-            return
-        pressure.pressure_forces(e_loc.reshape(-1, 3), self.block.conn_nv, self.S, self.dSu,
-                                 self.dSv, self.w, self.p * load_factor(self.ramp, t, self.t0),
-                                 self.sign, self._Q)
-        scatter_add(r_lf, dofmap.lf_of_ldof, self.block.ldofs.ravel(), -self._Q.ravel())
+    def element_forces(self, t, e_nv, edot_nv, out):
+        """Q_p(e) at the pressure f(t) p."""
+        pressure.pressure_forces(e_nv, self.block.conn_nv, self.S, self.dSu, self.dSv, self.w,
+                                 self.p * load_factor(self.ramp, t, self.t0), self.face_sign, out)
 
-    def add_jacobian(self, t, e_loc, edot_loc, vals, offset, shift_v):
-        """vals −= f(t) ∂Q_p/∂e on the element blocks."""
-        self.tangent_calls += 1
-        n = len(self.block)
-        if n == 0:
-            return
-        nd = self.block.n_dof
-        if self._K is None:
-            self._K = np.zeros((n, nd, nd))
-        pressure.pressure_tangents(e_loc.reshape(-1, 3), self.block.conn_nv, self.S, self.dSu,
-                                   self.dSv, self.w, self.p * load_factor(self.ramp, t, self.t0),
-                                   self.sign, self._K)
-        vals[offset: offset + n * nd * nd] -= self._K.ravel()
+    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
+        """K −= f(t) ∂Q_p/∂e (an external force: R −= Q_p)."""
+        (Kp,) = self.matrices(1)
+        pressure.pressure_tangents(e_nv, self.block.conn_nv, self.S, self.dSu, self.dSv, self.w,
+                                   self.p * load_factor(self.ramp, t, self.t0), self.face_sign,
+                                   Kp)
+        K -= Kp

@@ -4,24 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..assembly.scatter import scatter_add
+from ..assembly.term import NodalForce
 
 
-class Gravity:
+class Gravity(NodalForce):
     """Constant external force of a uniform gravitational field g on a set of element blocks.
 
     ``weights[name]`` are the per-element integrals ∫ρ0 s_a dV0 (n_el, n_shape); the force on
     node vector a is g·weights[a]. The vector is assembled once at construction (into the
-    local form) and only added afterwards.
+    local coordinates) and only added afterwards.
     """
 
-    kind = "external"
-    needs_velocity = False
-
     def __init__(self, name, dofmap, weights: dict, g):
-        self.name = name
         self.g = np.asarray(g, dtype=float)
-        self.calls = 0
         vdim = dofmap.vdim
         acc = np.zeros(dofmap.n_local_dofs)
         for bname, w in weights.items():
@@ -29,9 +24,5 @@ class Gravity:
             vals = (w[:, :, None] * self.g[None, None, :vdim]).reshape(len(b), b.n_dof)
             np.add.at(acc, b.ldofs.ravel(), vals.ravel())
         # keep only dofs with a nonzero contribution: a compact constant local vector
-        self.ldofs = np.flatnonzero(acc)
-        self.values = -acc[self.ldofs]          # R = Q_int − Q_ext
-
-    def add_residual(self, t, e_loc, edot_loc, r_lf, dofmap):
-        self.calls += 1
-        scatter_add(r_lf, dofmap.lf_of_ldof, self.ldofs, self.values)
+        ldofs = np.flatnonzero(acc)
+        super().__init__(name, ldofs, acc[ldofs])

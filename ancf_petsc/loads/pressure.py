@@ -25,13 +25,12 @@ from numba import njit
 
 from ..elements import plate
 from ..elements.quadrature import box_rule
+from ..jit import FASTMATH
 
 __all__ = ["FACES", "face_data", "pressure_forces", "pressure_tangents"]
 
 # face name -> z_f / t
 FACES = {"inner": -0.5, "outer": 0.5, "mid": 0.0}
-
-FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
 
 
 def face_data(sizes, thickness, face="inner", rule=(5, 5)):

@@ -13,7 +13,9 @@ with A_d absorbed into the engineering convention).
 
 from numba import njit
 
-__all__ = ["lame", "pk2_stress", "energy_density", "voigt_tangent"]
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+
+__all__ = ["lame", "pk2_stress", "energy_density", "voigt_tangent", "point"]
 
 
 def lame(young, poisson):
@@ -56,3 +58,15 @@ def voigt_tangent(lam, mu, D):
             D[i, j] = lam
         D[i, i] = lam + 2.0 * mu
         D[3 + i, 3 + i] = mu
+
+
+@njit(cache=True, inline="always")
+def point(params, C, detJ):
+    """(Ψ, S, (a₁, …, a₆)) at C for params = [λ, μ] (the law-table entry, `materials.laws`;
+    ε = ½(C − I), ℂ = λ I⊗I + 2μ 𝕀; detJ is not used)."""
+    lam = params[0]
+    mu = params[1]
+    eps = (0.5 * (C[0] - 1.0), 0.5 * (C[1] - 1.0), 0.5 * (C[2] - 1.0), 0.5 * C[3], 0.5 * C[4],
+           0.5 * C[5])
+    return (energy_density(eps, lam, mu), pk2_stress(eps, lam, mu),
+            (lam, 2.0 * mu, 0.0, 0.0, 0.0, 0.0))

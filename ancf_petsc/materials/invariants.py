@@ -17,6 +17,8 @@ ch. 6).
 
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+
 __all__ = ["det3", "right_cauchy_green", "trace", "second_invariant", "inverse",
            "fill_tangent", "volumetric_penalty"]
 

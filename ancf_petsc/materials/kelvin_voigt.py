@@ -29,6 +29,8 @@ Kernel params: [ξ, β] (float64), in the order of Hooke's [λ, μ].
 import numpy as np
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+
 from .hooke import lame
 
 __all__ = [

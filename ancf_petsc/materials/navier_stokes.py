@@ -37,6 +37,8 @@ matrices row-major 9-tuples, as in `ancf_petsc.elements.continuum`.
 import numpy as np
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+
 from .hooke import lame
 
 __all__ = [

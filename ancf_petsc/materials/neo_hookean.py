@@ -10,9 +10,10 @@ The `paper` form is eq. 16 as printed, with the plain invariant: it is not stres
 (S = φ I there) and an unloaded body contracts to J ≈ 1 − φ/k. The `isochoric` form is the
 standard decoupled one, stress-free at C = I, with small-strain shear modulus φ and bulk modulus k.
 S is the second Piola–Kirchhoff stress, S = ∂Ψ/∂E = 2∂Ψ/∂C; the material tangent
-D = ∂S/∂E uses the engineering-shear Voigt convention of `hooke.voigt_tangent` (see
-`invariants`). C and S are Voigt 6-tuples (11, 22, 33, 12, 13, 23) of tensor components;
-detJ must satisfy detJ² = det C.
+ℂ = ∂S/∂E is given by its coefficients a₁ … a₆ in the basis of `invariants.fill_tangent`.
+Each form is one pointwise function ``point_<form>(params, C, detJ) -> (Ψ, S, a)``, the entry
+of the law table (`materials.laws`). C and S are Voigt 6-tuples (11, 22, 33, 12, 13, 23) of
+tensor components; detJ must satisfy detJ² = det C.
 """
 
 import math
@@ -20,13 +21,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .invariants import fill_tangent, inverse, trace, volumetric_penalty
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+from .invariants import inverse, trace, volumetric_penalty
 
-__all__ = ["FORMS", "params", "phi_from_mooney_rivlin",
-           "pk2_stress_paper", "energy_density_paper", "tangent_paper",
-           "tangent_coefficients_paper",
-           "pk2_stress_isochoric", "energy_density_isochoric", "tangent_isochoric",
-           "tangent_coefficients_isochoric"]
+__all__ = ["FORMS", "params", "phi_from_mooney_rivlin", "point_paper", "point_isochoric"]
 
 FORMS = ("paper", "isochoric")
 
@@ -48,70 +46,36 @@ def phi_from_mooney_rivlin(mu10, mu01):
     return 2.0 * (float(mu10) + float(mu01))
 
 
-# --------------------------------------------------------------------------- paper form (eq. 16)
+# --------------------------------------------------------------------------- the two forms
 
 @njit(cache=True, inline="always")
-def energy_density_paper(C, detJ, phi, k):
-    """Ψ = φ/2 (tr C − 3) + k/2 (J − 1)² (eq. 16)."""
-    u, _, _, _ = volumetric_penalty(detJ, k)
-    return 0.5 * phi * (trace(C) - 3.0) + u
+def point_paper(params, C, detJ):
+    """Eq. 16 as printed, params = [φ, k]:
 
-
-@njit(cache=True, inline="always")
-def pk2_stress_paper(C, detJ, phi, k):
-    """S = φ I + k(J − 1) J C⁻¹ (eq. 16)."""
-    _, g, _, _ = volumetric_penalty(detJ, k)
+        Ψ = φ/2 (I₁ − 3) + k/2 (J − 1)²,   S = φ I + k(J − 1) J C⁻¹,
+        ℂ = kJ(2J − 1) C⁻¹⊗C⁻¹ − 2k(J − 1)J 𝕀_{C⁻¹}   (φ I is constant).
+    """
+    phi = params[0]
+    u, g, a3, a4 = volumetric_penalty(detJ, params[1])
     i11, i22, i33, i12, i13, i23 = inverse(C, detJ * detJ)
-    return (phi + g * i11, phi + g * i22, phi + g * i33, g * i12, g * i13, g * i23)
+    return (0.5 * phi * (trace(C) - 3.0) + u,
+            (phi + g * i11, phi + g * i22, phi + g * i33, g * i12, g * i13, g * i23),
+            (0.0, 0.0, a3, a4, 0.0, 0.0))
 
 
 @njit(cache=True, inline="always")
-def tangent_coefficients_paper(C, detJ, phi, k):
-    """(a₁, …, a₆) of D = ∂S/∂E in the basis of `invariants.fill_tangent`:
-    D = kJ(2J − 1) C⁻¹⊗C⁻¹ − 2k(J − 1)J 𝕀_{C⁻¹} (φ I is constant)."""
-    _, _, a3, a4 = volumetric_penalty(detJ, k)
-    return (0.0, 0.0, a3, a4, 0.0, 0.0)
+def point_isochoric(params, C, detJ):
+    """Decoupled form, params = [φ, k], with Ī₁ = J^(−2/3) I₁:
 
-
-@njit(cache=True, inline="always")
-def tangent_paper(C, detJ, phi, k, D):
-    """D = ∂S/∂E = kJ(2J − 1) C⁻¹⊗C⁻¹ − 2k(J − 1)J 𝕀_{C⁻¹} (φ I is constant)."""
-    a1, a2, a3, a4, a5, a6 = tangent_coefficients_paper(C, detJ, phi, k)
-    fill_tangent(D, C, inverse(C, detJ * detJ), a1, a2, a3, a4, a5, a6)
-
-
-# --------------------------------------------------------------------------- isochoric form
-
-@njit(cache=True, inline="always")
-def energy_density_isochoric(C, detJ, phi, k):
-    """Ψ = φ/2 (J^(−2/3) tr C − 3) + k/2 (J − 1)²."""
-    u, _, _, _ = volumetric_penalty(detJ, k)
-    return 0.5 * phi * (detJ ** (-2.0 / 3.0) * trace(C) - 3.0) + u
-
-
-@njit(cache=True, inline="always")
-def pk2_stress_isochoric(C, detJ, phi, k):
-    """S = φ J^(−2/3) (I − I₁/3 C⁻¹) + k(J − 1) J C⁻¹."""
-    _, g, _, _ = volumetric_penalty(detJ, k)
-    pa = phi * detJ ** (-2.0 / 3.0)
-    c = g - pa * trace(C) / 3.0
-    i11, i22, i33, i12, i13, i23 = inverse(C, detJ * detJ)
-    return (pa + c * i11, pa + c * i22, pa + c * i33, c * i12, c * i13, c * i23)
-
-
-@njit(cache=True, inline="always")
-def tangent_coefficients_isochoric(C, detJ, phi, k):
-    """(a₁, …, a₆) of D = ∂S/∂E in the basis of `invariants.fill_tangent`:
-    D = φ J^(−2/3) [−⅔ (I⊗C⁻¹ + C⁻¹⊗I) + (2I₁/9) C⁻¹⊗C⁻¹ + (2I₁/3) 𝕀_{C⁻¹}] + ℂ_vol."""
-    _, _, a3, a4 = volumetric_penalty(detJ, k)
-    pa = phi * detJ ** (-2.0 / 3.0)
+        Ψ = φ/2 (Ī₁ − 3) + k/2 (J − 1)²,   S = φ J^(−2/3) (I − I₁/3 C⁻¹) + k(J − 1) J C⁻¹,
+        ℂ = φ J^(−2/3) [−⅔ (I⊗C⁻¹ + C⁻¹⊗I) + (2I₁/9) C⁻¹⊗C⁻¹ + (2I₁/3) 𝕀_{C⁻¹}] + ℂ_vol.
+    """
+    u, g, a3, a4 = volumetric_penalty(detJ, params[1])
+    pa = params[0] * detJ ** (-2.0 / 3.0)
     i1 = trace(C)
-    return (0.0, 0.0, a3 + (2.0 / 9.0) * pa * i1, a4 + (2.0 / 3.0) * pa * i1,
-            -(2.0 / 3.0) * pa, 0.0)
-
-
-@njit(cache=True, inline="always")
-def tangent_isochoric(C, detJ, phi, k, D):
-    """D = φ J^(−2/3) [−⅔ (I⊗C⁻¹ + C⁻¹⊗I) + (2I₁/9) C⁻¹⊗C⁻¹ + (2I₁/3) 𝕀_{C⁻¹}] + ℂ_vol."""
-    a1, a2, a3, a4, a5, a6 = tangent_coefficients_isochoric(C, detJ, phi, k)
-    fill_tangent(D, C, inverse(C, detJ * detJ), a1, a2, a3, a4, a5, a6)
+    c = g - pa * i1 / 3.0
+    i11, i22, i33, i12, i13, i23 = inverse(C, detJ * detJ)
+    return (0.5 * (pa * i1 - 3.0 * params[0]) + u,
+            (pa + c * i11, pa + c * i22, pa + c * i33, c * i12, c * i13, c * i23),
+            (0.0, 0.0, a3 + (2.0 / 9.0) * pa * i1, a4 + (2.0 / 3.0) * pa * i1,
+             -(2.0 / 3.0) * pa, 0.0))

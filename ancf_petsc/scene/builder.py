@@ -8,75 +8,16 @@ from ..assembly.dofmap import DofMap
 from ..assembly.internal_forces import InternalForces
 from ..assembly.mass import MassMatrix
 from ..assembly.viscous_forces import ViscousForces
-from ..constraints import (CrankDriver, Orthonormality, Pin, PrescribedMotion, Prismatic,
-                           Revolute3D,
-                           RigidAttachment, Slider, Spherical, reference_node)
-from ..elements import continuum, continuum2d, viscous, viscous2d
+from ..constraints import JOINTS, Orthonormality, reference_node
+from ..kernels import ELASTIC, VISCOUS
 from ..loads.gravity import Gravity
 from ..loads.point_force import PointForce
 from ..loads.follower_pressure import FollowerPressure
-from ..materials import hooke, mooney_rivlin, neo_hookean
+from ..materials.laws import damping_law, kernel_law
 from ..model import Body, Model, Probe
 from .errors import SceneError
 from .meshing import make_mesh
 from .nodes import NODE_VECTORS, body_dim, coordinate_offsets, resolve_node, resolve_nodes
-from .schema import JOINT_TYPES
-
-KERNELS = {2: continuum2d, 3: continuum}
-"""Continuum kernels per spatial dimension of the element family."""
-VISCOUS_KERNELS = {2: viscous2d, 3: viscous}
-
-
-def damping_model(mat: dict, body: dict):
-    """(kernel code, params) of a material's damping, or None when nothing is to be computed."""
-    from ..materials import kelvin_voigt, navier_stokes
-
-    if mat["damping"] == "navier_stokes":
-        mu, lam = mat["viscosity"], mat["bulk_viscosity"] or 0.0
-        if mu == 0.0 and lam == 0.0:
-            return None
-        params = navier_stokes.navier_stokes_params(mu, lam)
-        code = viscous.VISCOUS_NAVIER_STOKES
-    elif mat["damping"] == "kelvin_voigt":
-        if mat["gamma_v1"] == 0.0 and mat["gamma_v2"] == 0.0:
-            return None
-        params = kelvin_voigt.kelvin_voigt_params(mat["young"], mat["poisson"], mat["gamma_v1"],
-                                                  mat["gamma_v2"], mat["kelvin_voigt_form"] or "paper")
-        code = viscous.VISCOUS_KELVIN_VOIGT
-    else:
-        return None
-    if body["element"] == "beam2d":
-        params = viscous2d.planar_params(params, body["plane"])
-    return code, np.asarray(params, dtype=float)
-
-
-def material_law(mat: dict, body: dict) -> tuple[int, np.ndarray]:
-    """Kernel law code and parameter array of a validated material on a body's elements."""
-    if body["element"] == "beam2d" and mat["law"] != "hooke":
-        code = {("neo_hookean", "paper"): continuum2d.LAW_NEO_HOOKEAN_PAPER,
-                ("neo_hookean", "isochoric"): continuum2d.LAW_NEO_HOOKEAN_ISOCHORIC,
-                ("mooney_rivlin", "paper"): continuum2d.LAW_MOONEY_RIVLIN_PAPER,
-                ("mooney_rivlin", "isochoric"): continuum2d.LAW_MOONEY_RIVLIN_ISOCHORIC,
-                }[(mat["law"], mat["form"])]
-        params = (neo_hookean.params(mat["phi"], mat["k"]) if mat["law"] == "neo_hookean"
-                  else mooney_rivlin.params(mat["mu10"], mat["mu01"], mat["k"]))
-        return code, params
-    if mat["law"] == "hooke":
-        if body["element"] == "beam2d":
-            law = {"stress": continuum2d.LAW_HOOKE_PLANE_STRESS,
-                   "strain": continuum2d.LAW_HOOKE_PLANE_STRAIN}[body["plane"]]
-            return law, np.asarray(continuum2d.hooke_params(mat["young"], mat["poisson"]), float)
-        lam, mu = hooke.lame(mat["young"], mat["poisson"])
-        return continuum.LAW_HOOKE, np.array([lam, mu])
-    if mat["law"] == "neo_hookean":
-        code = {"paper": continuum.LAW_NEO_HOOKEAN_PAPER,
-                "isochoric": continuum.LAW_NEO_HOOKEAN_ISOCHORIC}[mat["form"]]
-        return code, neo_hookean.params(mat["phi"], mat["k"])
-    if mat["law"] == "mooney_rivlin":
-        code = {"paper": continuum.LAW_MOONEY_RIVLIN_PAPER,
-                "isochoric": continuum.LAW_MOONEY_RIVLIN_ISOCHORIC}[mat["form"]]
-        return code, mooney_rivlin.params(mat["mu10"], mat["mu01"], mat["k"])
-    raise ValueError(f"material law {mat['law']!r} is not available on {body['element']}")
 
 
 def make_bodies(data: dict) -> list[Body]:
@@ -133,14 +74,15 @@ def build_model(scene, comm) -> Model:
         e0_el = b.element.element_vectors(b.nodes_e0, b.conn[sl])
         args = mesh.args(sl)
         G, wdet = b.element.reference_data(e0_el, *args, rule=mesh.rule)
-        law, params = material_law(b.material, b.geometry["table"])
+        plane = b.geometry["table"].get("plane")            # planar elements only
+        law, params = kernel_law(b.material, plane)
         terms.append(InternalForces(f"internal:{b.name}:{b.material['law']}", dofmap.blocks[b.name],
-                                    G, wdet, law, params, vdim, KERNELS[vdim]))
-        damping = damping_model(b.material, b.geometry["table"])
+                                    G, wdet, law, params, vdim, ELASTIC[vdim]))
+        damping = damping_law(b.material, plane)
         if damping is not None:
             terms.append(ViscousForces(f"damping:{b.name}:{b.material['damping']}",
                                        dofmap.blocks[b.name], G, wdet, *damping, vdim,
-                                       VISCOUS_KERNELS[vdim]))
+                                       VISCOUS[vdim]))
         rho = b.material["density"]
         mbar[b.name] = b.element.mass_bar(e0_el, *args, rho)
         if "gravity" in data:
@@ -203,30 +145,38 @@ def make_probe(p: dict, body: Body, table: dict, e_ref, dpn: int, vdim: int) -> 
                  length=float(np.linalg.norm(b - a)))
 
 
-def build_constraints(data, bodies, by_name, e_ref, fixed, vdim, dpn) -> list:
-    """Library constraints of the scene's joints, after the rigidity (orthonormality) of every
-    rigid body whose gradients are not all clamped. Empty for scenes without rigid bodies and
-    joints (clamps are eliminated, not constraint equations)."""
-    out = []
-    for b in bodies:
-        if b.geometry["rigid"]:
-            g = b.node_offset
-            if not fixed[g * dpn + vdim:(g + 1) * dpn].all():
-                out.append(Orthonormality(g, vdim, dofs_per_node=dpn))
-    tables = data["bodies"]
+class JointSites:
+    """The scene as the joints' builders see it (`constraints.joint.Sites`): sides, nodes and
+    reference coordinates of the validated scene, in global node numbers."""
 
-    def node_coords(g):
-        return e_ref[g * dpn:(g + 1) * dpn]
+    def __init__(self, data, by_name, e_ref, vdim, dpn):
+        self.tables, self.by_name, self.e_ref = data["bodies"], by_name, e_ref
+        self.dim, self.dofs_per_node = vdim, dpn
 
-    def frame(g):
-        """Initial frame [a1 .. ad] (columns) of node g, columns normalized."""
-        A = node_coords(g)[vdim:].reshape(vdim, vdim).T
+    def coordinates(self, g):
+        return self.e_ref[g * self.dofs_per_node:(g + 1) * self.dofs_per_node]
+
+    def frame(self, g):
+        d = self.dim
+        A = self.coordinates(g)[d:].reshape(d, d).T
         return A / np.linalg.norm(A, axis=0)
 
-    def site(c, suffix=""):
-        """(global node, body offset u or None, initial position of the point)."""
+    def reference_node(self, body):
+        return self.by_name[body].node_offset
+
+    def node(self, c):
+        b = self.by_name[c["body"]]
+        if b.geometry["rigid"]:
+            return b.node_offset
+        return b.global_node(resolve_node(self.tables[c["body"]], c["node"]))
+
+    def nodes(self, body, node):
+        b = self.by_name[body]
+        return b.node_offset + resolve_nodes(self.tables[body], node, allow_sets=True)
+
+    def site(self, c, suffix=""):
         name = c["body" + suffix]
-        b, t = by_name[name], tables[name]
+        b, t, d = self.by_name[name], self.tables[name], self.dim
         if b.geometry["rigid"]:
             g = b.node_offset
             p = c.get("point" + suffix) or "origin"
@@ -234,72 +184,34 @@ def build_constraints(data, bodies, by_name, e_ref, fixed, vdim, dpn) -> list:
         else:
             g = b.global_node(resolve_node(t, c["node" + suffix]))
             u = None
-        q = node_coords(g)
-        pos = q[:vdim] + (0.0 if u is None else q[vdim:].reshape(vdim, vdim).T @ u)
+        q = self.coordinates(g)
+        pos = q[:d] + (0.0 if u is None else q[d:].reshape(d, d).T @ u)
         return g, u, pos
 
-    def crank_node(c):
-        b = by_name[c["body"]]
-        return b.node_offset if b.geometry["rigid"] else b.global_node(
-            resolve_node(tables[c["body"]], c["node"]))
 
+def build_constraints(data, bodies, by_name, e_ref, fixed, vdim, dpn) -> list:
+    """Library constraints of the scene's joints (each built by its registry row,
+    `constraints.registry.JOINTS`), after the rigidity (orthonormality) of every rigid body
+    whose gradients are not all clamped. Empty for scenes without rigid bodies and joints
+    (clamps are eliminated, not constraint equations)."""
+    out = []
+    for b in bodies:
+        if b.geometry["rigid"]:
+            g = b.node_offset
+            if not fixed[g * dpn + vdim:(g + 1) * dpn].all():
+                out.append(Orthonormality(g, vdim, dofs_per_node=dpn))
+    sites = JointSites(data, by_name, e_ref, vdim, dpn)
     for i, c in enumerate(data.get("constraints", [])):
-        kind = c["type"]
-        if kind not in JOINT_TYPES:
+        joint = JOINTS.get(c["type"])
+        if joint is None:                         # a clamp: eliminated
             continue
         try:
-            if kind == "pin":
-                g, u, pos = site(c)
-                ground = pos if c["ground"] is None else c["ground"]
-                out.append(Pin(g, ground, vdim, u=u, dofs_per_node=dpn))
-            elif kind in ("revolute", "spherical"):
-                (g1, u1, _), (g2, u2, _) = site(c), site(c, "2")
-                if kind == "revolute" and vdim == 3:
-                    axis = c["axis"] or [0.0, 0.0, 1.0]
-                    out.append(Revolute3D(g1, g2, axis=axis, axis_j=c["axis2"], u_i=u1, u_j=u2,
-                                          dofs_per_node=dpn))
-                else:
-                    out.append(Spherical(g1, g2, vdim, u_i=u1, u_j=u2, dofs_per_node=dpn))
-            elif kind == "crank":
-                out.append(CrankDriver(crank_node(c), c["omega"], vdim, theta0=c["theta0"],
-                                       axis=c["axis"], reference=c["reference"],
-                                       dofs_per_node=dpn))
-            elif kind in ("slider", "prismatic"):
-                g, u, pos = site(c)
-                p0 = pos if c["line_point"] is None else c["line_point"]
-                if kind == "prismatic":
-                    out.append(Prismatic(g, p0, c["direction"], vdim, u=u,
-                                         orientation=frame(g), dofs_per_node=dpn))
-                else:
-                    out.append(Slider(g, p0, c["direction"], vdim, u=u, dofs_per_node=dpn))
-            elif kind == "prescribed":
-                b = by_name[c["body"]]
-                g = b.global_node(resolve_node(tables[c["body"]], c["node"]))
-                comps = np.asarray(coordinate_offsets(c["coordinates"], vdim, vpn_of(vdim)), int)
-                offset = (node_coords(g)[comps] - c["amplitude"] * np.sin(c["phase"])
-                          if c["offset"] is None else c["offset"])
-                out.append(PrescribedMotion(g, comps, vdim, offset=offset,
-                                            amplitude=c["amplitude"], omega=c["omega"],
-                                            phase=c["phase"], velocity=c["velocity"],
-                                            dofs_per_node=dpn))
-            elif kind == "attachment":
-                ref = by_name[c["body"]].node_offset
-                tgt = by_name[c["target"]]
-                for n in resolve_nodes(tables[c["target"]], c["node"], allow_sets=True):
-                    g = tgt.global_node(n)
-                    out.append(RigidAttachment.from_configuration(
-                        ref, g, node_coords(ref), node_coords(g), vdim,
-                        gradients=c["gradients"]))
+            out += joint.type.build(c, sites)
         except ValueError as exc:
             if isinstance(exc, SceneError):
                 raise
             raise SceneError(f"constraints.{i}", str(exc)) from None
     return out
-
-
-def vpn_of(vdim: int) -> int:
-    """Node vectors per node (r and d gradients) in a d-dimensional scene."""
-    return vdim + 1
 
 
 def rigid_rates(e_node, center, omega, vdim):

@@ -14,8 +14,9 @@ import copy
 import difflib
 
 from .errors import SceneError
-from .nodes import body_dim, coordinate_offsets, resolve_nodes
-from .schema import CONSTRAINED_METHODS, JOINT_TYPES, SECTIONS
+from .nodes import body_dim, resolve_nodes
+from ..constraints.registry import JOINTS
+from .schema import CONSTRAINED_METHODS, SECTIONS
 from .kinds import IDENT, STRING, type_name
 from .spec import OPTIONAL, REQUIRED, Computed, Field, Section, Table
 
@@ -148,46 +149,25 @@ def _joints(root: dict) -> None:
                              f"; got {method!r})")
     for i, c in enumerate(root.get("constraints", [])):
         path, kind = _join("constraints", i), c["type"]
-        if kind in JOINT_TYPES and method not in CONSTRAINED_METHODS:
+        joint = JOINTS.get(kind)
+        if joint is None:                              # a clamp: eliminated, no equations
+            continue
+        if method not in CONSTRAINED_METHODS:
             raise SceneError(_join(path, "type"), f"joint {kind!r} needs a constraint-aware "
                              f"integrator (method = {' or '.join(map(repr, CONSTRAINED_METHODS))}"
                              f"; got {method!r})")
-        if kind in ("pin", "revolute", "spherical", "slider", "prismatic"):
-            _site(c, "", path, bodies)
-        if kind in ("revolute", "spherical"):
-            _site(c, "2", path, bodies)
+        if method == "ts_alpha" and not joint.has_hessian:
+            raise SceneError(_join(path, "type"), f"joint {kind!r} has no closed-form Hessian, "
+                             "which the Newton tangent of method 'ts_alpha' needs; use "
+                             "'tlismni_hht', 'tlismni_adams' or 'explicit_adams'")
+        for suffix in joint.type.sites:
+            if c.get("body" + suffix) is not None:     # an omitted side is the ground
+                _site(c, suffix, path, bodies)
+        if len(joint.type.sites) == 2 and c.get("body2") is not None:
             if c["body"] == c["body2"] and bodies[c["body"]]["element"] == "rigid":
                 raise SceneError(_join(path, "body2"), "a joint connects two different bodies")
-        if kind == "revolute" and dim == 2:
-            for k in ("axis", "axis2"):
-                if c[k] is not None:
-                    raise SceneError(_join(path, k), "planar joints turn about z: no axis")
-        if kind == "crank":
-            body = bodies[c["body"]]
-            if body["element"] != "rigid" and c["node"] is None:
-                raise SceneError(_join(path, "node"), "missing required key (the node of "
-                                 f"ANCF body {c['body']!r})")
-            if dim == 3 and c["axis"] is None:
-                raise SceneError(_join(path, "axis"), "missing required key (a 3D crank "
-                                                      "turns about an axis)")
-            if dim == 2:
-                for k in ("axis", "reference"):
-                    if c[k] is not None:
-                        raise SceneError(_join(path, k), "a planar crank turns about z")
-        if kind in ("slider", "prismatic") and not any(c["direction"]):
-            raise SceneError(_join(path, "direction"), "must be a non-zero vector")
-        if kind == "prescribed":
-            vpn = dim + 1
-            try:
-                coordinate_offsets(c["coordinates"], dim, vpn)
-            except SceneError as err:
-                raise SceneError(_join(path, "coordinates"), err.problem) from None
-        if kind == "attachment":
-            if bodies[c["body"]]["element"] != "rigid":
-                raise SceneError(_join(path, "body"), f"{c['body']!r} is not a rigid body "
-                                 "(nodes are attached to rigid bodies)")
-            if c["target"] == c["body"]:
-                raise SceneError(_join(path, "target"), "a body cannot be attached to itself")
+        if joint.type.check is not None:
+            joint.type.check(c, path, dim, bodies)
 
 
 # -------------------------------------------------------------- probe pass

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ancf_petsc.constraints import (CONSTRAINTS, Clamp, CrankDriver, FixedCoordinate,
-                                    Orthonormality, Pin, PrescribedMotion, Prismatic,
-                                    Revolute3D, RigidAttachment, Slider, Spherical)
-from ancf_petsc.constraints.base import orthonormal_complement
+from ancf_petsc.constraints import (JOINTS, CrankDriver, Orthonormality, Pin, PrescribedMotion,
+                                    Prismatic, Revolute3D, RigidAttachment, Slider, Spherical)
+from ancf_petsc.constraints.base import (AffineConstraint, BilinearConstraint, ConstraintStack,
+                                         orthonormal_complement)
 from ancf_petsc.constraints.reference_node import node_coordinates, planar_rotation
 
 
@@ -30,23 +30,6 @@ def stretched(rng, d):
 
 # ---------------------------------------------------------------------- cases
 # Each case: (constraint, admissible(t) -> qs satisfying C(qs, t) = 0).
-
-def case_clamp(rng, d):
-    vals = rng.normal(size=d * (d + 1))
-    return Clamp(3, vals, d), lambda t: vals.copy()
-
-
-def case_fixed_coordinate(rng, d):
-    comp = [0, d + 1, d * (d + 1) - 1]
-    vals = rng.normal(size=3)
-    c = FixedCoordinate(5, comp, vals, d)
-
-    def adm(t):
-        q = rng.normal(size=d * (d + 1))
-        q[comp] = vals
-        return q
-    return c, adm
-
 
 def case_pin(rng, d):
     u, p = rng.normal(size=d), rng.normal(size=d)
@@ -169,8 +152,7 @@ def case_revolute_nodes(rng, d):
     return c, adm
 
 
-CASES_BOTH = [case_clamp, case_fixed_coordinate, case_pin, case_pin_plain, case_spherical,
-              case_prescribed, case_crank, case_slider, case_prismatic, case_attachment,
+CASES_BOTH = [case_pin, case_pin_plain, case_spherical, case_prescribed, case_crank, case_slider, case_prismatic, case_attachment,
               case_orthonormality]
 CASES_3D = [case_revolute_ground, case_revolute_nodes]
 PARAMS = ([pytest.param(f, d, id=f"{f.__name__[5:]}-{d}d") for f in CASES_BOTH for d in (2, 3)]
@@ -231,6 +213,44 @@ def test_jacobian_and_time_derivative_fd(factory, d):
         assert rel(c.C_t(q, t), Ct_fd, scale=np.linalg.norm(Cq)) < 1e-6
 
 
+def constraint_hessians(c):
+    """ts_alpha's dispatch on the constraint shape before `Constraint.hessians` (kept here as
+    the reference the method must reproduce)."""
+    if isinstance(c, ConstraintStack):
+        out, o = [], 0
+        for p in c.parts:
+            out += [(o + r, H) for r, H in constraint_hessians(p)]
+            o += p.n_eq
+        return out
+    if isinstance(c, BilinearConstraint):
+        H = np.einsum("kdi,kdj->kij", c.P, c.R)
+        H = H + H.transpose(0, 2, 1)
+        return [(r, H[r]) for r in range(c.n_eq)]
+    assert isinstance(c, AffineConstraint)
+    return []
+
+
+@pytest.mark.parametrize("factory,d", PARAMS)
+def test_hessians_fd_and_as_ts_alpha_had_them(factory, d):
+    """hessians(): the rows with a second derivative, each ∂²C_row/∂qs² = ∂(C_q row)/∂qs by
+    central differences (rows not listed: zero); the same numbers as ts_alpha's
+    `constraint_hessians` (the dispatch it replaces)."""
+    rng = np.random.default_rng(8)
+    c, _ = factory(rng, d)
+    H = dict(c.hessians())
+    assert all(0 <= r < c.n_eq and M.shape == (c.n_sub, c.n_sub) for r, M in H.items())
+    old = constraint_hessians(c)
+    assert [r for r, _ in old] == sorted(H) and all(np.array_equal(M, H[r]) for r, M in old)
+    q, h = rng.normal(size=c.n_sub), 1e-6
+    fd = np.empty((c.n_eq, c.n_sub, c.n_sub))
+    for k in range(c.n_sub):
+        e = np.zeros(c.n_sub)
+        e[k] = h
+        fd[:, :, k] = (c.C_q(q + e, 0.3) - c.C_q(q - e, 0.3)) / (2 * h)
+    for r in range(c.n_eq):
+        assert np.abs(fd[r] - H.get(r, 0.0)).max() < 1e-7 * max(1.0, np.abs(fd[r]).max())
+
+
 @pytest.mark.parametrize("factory,d", PARAMS)
 def test_Qc_second_time_derivative(factory, d):
     """C_q q̈ − Q_c(q, q̇, t) = d²C/dt² along a smooth trajectory (eq. 17)."""
@@ -251,9 +271,8 @@ def test_Qc_second_time_derivative(factory, d):
 
 
 def test_registry_and_equation_counts():
-    assert set(CONSTRAINTS) == {"clamp", "fixed_coordinate", "pin", "spherical", "revolute3d",
-                                "prescribed", "crank", "slider", "prismatic", "attachment",
-                                "orthonormality"}
+    assert {"pin", "revolute", "spherical", "crank", "slider", "prismatic", "prescribed",
+            "attachment"} <= set(JOINTS)
     rng = np.random.default_rng(4)
     counts = {(f.__name__[5:], d): f(rng, d)[0].n_eq for f in CASES_BOTH for d in (2, 3)}
     assert counts[("pin", 2)] == 2 and counts[("pin", 3)] == 3
@@ -308,14 +327,6 @@ def test_prescribed_moving_base_of_section_8_2():
         assert np.isclose(c.Q_c(q, q, t)[0], 0.02 * (2 * np.pi) ** 2 * np.sin(2 * np.pi * t))
 
 
-def test_clamp_and_fixed_coordinate_elimination_data():
-    vals = np.arange(6.0)
-    idx, v = Clamp(2, vals, 2).fixed()
-    assert np.array_equal(idx, np.arange(12, 18)) and np.array_equal(v, vals)
-    idx, v = FixedCoordinate(1, [2, 0], [5.0, 7.0], 3).fixed()
-    assert np.array_equal(idx, [14, 12]) and np.array_equal(v, [5.0, 7.0])
-
-
 def test_attachment_from_configuration():
     rng = np.random.default_rng(6)
     for d in (2, 3):
@@ -340,10 +351,6 @@ def test_bad_input():
         Pin(0, [0.0, 0.0], 3)
     with pytest.raises(ValueError):
         CrankDriver(0, 1.0, 3)                     # 3D needs an axis
-    with pytest.raises(ValueError):
-        FixedCoordinate(0, [6], 0.0, 2)
-    with pytest.raises(ValueError):
-        Clamp(0, np.zeros(5), 2)
     with pytest.raises(ValueError):
         Revolute3D(0)                              # ground needs point and axis
     with pytest.raises(ValueError):

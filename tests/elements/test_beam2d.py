@@ -3,11 +3,19 @@
 import numpy as np
 import pytest
 
-from ancf_petsc.elements import beam2d, continuum2d as c2
+from ancf_petsc.elements import beam2d
+from ancf_petsc.kernels import elastic2d as c2
+from ancf_petsc.materials import hooke
+from ancf_petsc.materials.laws import HOOKE
+from ancf_petsc.materials.plane import plane_params
 
 HEIGHT, WIDTH, RHO, YOUNG, POISSON = 0.06, 0.1, 7800.0, 2.0e7, 0.3
-PARAMS = c2.hooke_params(YOUNG, POISSON)
-LAWS = [c2.LAW_HOOKE_PLANE_STRESS, c2.LAW_HOOKE_PLANE_STRAIN]
+PLANES = ["stress", "strain"]
+
+
+def hooke_params(plane, young=YOUNG, poisson=POISSON):
+    """Kernel params of planar Hooke: [λ̄, μ] (plane stress) or [λ, μ] (plane strain)."""
+    return plane_params(hooke.lame(young, poisson), plane)
 
 
 def mesh(n=3, length=1.2, origin=(0.3, -0.2)):
@@ -38,9 +46,10 @@ def setup(rule=(5, 3), n=3, seed=0, amplitude=1e-2):
     return e_nv, beam2d.node_vector_connectivity(conn), G, wdet
 
 
-def forces(e_nv, cnv, G, wdet, law=c2.LAW_HOOKE_DEFAULT, params=PARAMS):
+def forces(e_nv, cnv, G, wdet, plane="stress", params=None):
     out = np.empty((cnv.shape[0], cnv.shape[1], 2))
-    c2.internal_forces(e_nv, cnv, G, wdet, law, params, out)
+    params = hooke_params(plane) if params is None else params
+    c2.internal_forces(e_nv, cnv, G, wdet, HOOKE, params, out)
     return out
 
 
@@ -55,8 +64,9 @@ def assemble(cnv, Qel, n_vectors):
 def test_constants():
     assert (beam2d.NAME, beam2d.DIM, beam2d.NODES_PER_ELEMENT, beam2d.VECTORS_PER_NODE,
             beam2d.SHAPE_COUNT) == ("beam2d", 2, 2, 3, 6)
-    assert c2.LAW_HOOKE_PLANE_STRESS == 0 and c2.LAW_HOOKE_PLANE_STRAIN == 1
-    assert np.allclose(c2.hooke_params(2.0e11, 0.3), [2.0e11 * 0.3 / (1.3 * 0.4), 2.0e11 / 2.6])
+    lam, mu = 2.0e11 * 0.3 / (1.3 * 0.4), 2.0e11 / 2.6
+    assert np.allclose(hooke_params("strain", 2.0e11, 0.3), [lam, mu])
+    assert np.allclose(hooke_params("stress", 2.0e11, 0.3), [2 * lam * mu / (lam + 2 * mu), mu])
 
 
 def test_interpolation_conditions():
@@ -129,13 +139,13 @@ def test_inverted_reference_rejected():
 
 # ------------------------------------------------------------------ kernels
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("plane", PLANES)
 @pytest.mark.parametrize("kernel", [c2.internal_tangents, c2.internal_tangents_voigt])
-def test_tangent_matches_central_differences(kernel, law):
+def test_tangent_matches_central_differences(kernel, plane):
     e_nv, cnv, G, wdet = setup(amplitude=5e-2)
     ne, na = cnv.shape
     K = np.full((ne, 2 * na, 2 * na), np.nan)
-    kernel(e_nv, cnv, G, wdet, law, PARAMS, K)
+    kernel(e_nv, cnv, G, wdet, HOOKE, hooke_params(plane), K)
     h = 1e-6
     Kfd = np.zeros_like(K)
     for el in range(ne):       # perturb the element-local dof only (shared nodes!)
@@ -144,26 +154,26 @@ def test_tangent_matches_central_differences(kernel, law):
                 ep, em = e_nv.copy(), e_nv.copy()
                 ep[cnv[el, a], i] += h
                 em[cnv[el, a], i] -= h
-                dQ = forces(ep, cnv, G, wdet, law) - forces(em, cnv, G, wdet, law)
+                dQ = forces(ep, cnv, G, wdet, plane) - forces(em, cnv, G, wdet, plane)
                 Kfd[el, :, 2 * a + i] = (dQ[el] / (2 * h)).reshape(-1)
     for el in range(ne):
         assert np.linalg.norm(K[el] - Kfd[el]) < 1e-6 * np.linalg.norm(K[el])
         assert np.allclose(K[el], K[el].T, rtol=0, atol=1e-12 * np.abs(K[el]).max())
 
 
-@pytest.mark.parametrize("law", LAWS)
-def test_tangent_paths_agree(law):
+@pytest.mark.parametrize("plane", PLANES)
+def test_tangent_paths_agree(plane):
     e_nv, cnv, G, wdet = setup(rule=(3, 2), seed=7, amplitude=5e-2)
     K1, K2 = np.empty((3, 12, 12)), np.empty((3, 12, 12))
-    c2.internal_tangents(e_nv, cnv, G, wdet, law, PARAMS, K1)
-    c2.internal_tangents_voigt(e_nv, cnv, G, wdet, law, PARAMS, K2)
+    c2.internal_tangents(e_nv, cnv, G, wdet, HOOKE, hooke_params(plane), K1)
+    c2.internal_tangents_voigt(e_nv, cnv, G, wdet, HOOKE, hooke_params(plane), K2)
     assert np.abs(K1 - K2).max() < 1e-12 * np.abs(K1).max()
 
 
-@pytest.mark.parametrize("law", LAWS)
-def test_force_is_energy_gradient(law):
+@pytest.mark.parametrize("plane", PLANES)
+def test_force_is_energy_gradient(plane):
     e_nv, cnv, G, wdet = setup(seed=1)
-    Q = assemble(cnv, forces(e_nv, cnv, G, wdet, law), e_nv.shape[0])
+    Q = assemble(cnv, forces(e_nv, cnv, G, wdet, plane), e_nv.shape[0])
     h = 1e-6
     Qfd = np.zeros_like(Q)
     for k in range(e_nv.shape[0]):
@@ -171,24 +181,24 @@ def test_force_is_energy_gradient(law):
             ep, em = e_nv.copy(), e_nv.copy()
             ep[k, i] += h
             em[k, i] -= h
-            Qfd[k, i] = (c2.elastic_energy(ep, cnv, G, wdet, law, PARAMS)
-                         - c2.elastic_energy(em, cnv, G, wdet, law, PARAMS)) / (2 * h)
+            Qfd[k, i] = (c2.elastic_energy(ep, cnv, G, wdet, HOOKE, hooke_params(plane))
+                         - c2.elastic_energy(em, cnv, G, wdet, HOOKE, hooke_params(plane))) / (2 * h)
     assert np.linalg.norm(Q - Qfd) < 1e-6 * np.linalg.norm(Q)
 
 
-@pytest.mark.parametrize("law", LAWS)
-def test_rigid_motion_is_strain_and_force_free(law):
+@pytest.mark.parametrize("plane", PLANES)
+def test_rigid_motion_is_strain_and_force_free(plane):
     nodes, conn, e0_el, lengths = mesh(4, 0.9)
     G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH)
     cnv = beam2d.node_vector_connectivity(conn)
     e_nv = transform(nodes, rotation(2.1), np.array([7.0, -12.0])).reshape(-1, 2)
     assert np.abs(c2.strain_at_points(e_nv, cnv, G)).max() < 1e-13
-    assert np.abs(forces(e_nv, cnv, G, wdet, law)).max() < 1e-9 * YOUNG * HEIGHT * WIDTH
-    assert abs(c2.elastic_energy(e_nv, cnv, G, wdet, law, PARAMS)) < 1e-20
+    assert np.abs(forces(e_nv, cnv, G, wdet, plane)).max() < 1e-9 * YOUNG * HEIGHT * WIDTH
+    assert abs(c2.elastic_energy(e_nv, cnv, G, wdet, HOOKE, hooke_params(plane))) < 1e-20
 
 
-@pytest.mark.parametrize("law", LAWS)
-def test_constant_strain_of_affine_map(law):
+@pytest.mark.parametrize("plane", PLANES)
+def test_constant_strain_of_affine_map(plane):
     """X -> A X (also from a curved, affinely mapped reference) gives ε = ½(AᵀA − I) exactly."""
     rng = np.random.default_rng(12)
     A = np.eye(2) + 0.1 * rng.standard_normal((2, 2))
@@ -196,8 +206,8 @@ def test_constant_strain_of_affine_map(law):
     nodes, conn, _, lengths = mesh(3, 0.9)
     cnv = beam2d.node_vector_connectivity(conn)
     E = 0.5 * (A.T @ A - np.eye(2))
-    lam, mu = PARAMS
-    lam = 2 * lam * mu / (lam + 2 * mu) if law == c2.LAW_HOOKE_PLANE_STRESS else lam
+    lam, mu = hooke.lame(YOUNG, POISSON)
+    lam = 2 * lam * mu / (lam + 2 * mu) if plane == "stress" else lam
     psi = 0.5 * lam * np.trace(E) ** 2 + mu * np.sum(E * E)
     for ref in (nodes, transform(nodes, B, np.zeros(2))):
         G, wdet = beam2d.reference_data(beam2d.element_vectors(ref, conn), lengths, HEIGHT, WIDTH,
@@ -206,24 +216,24 @@ def test_constant_strain_of_affine_map(law):
         assert eps.shape == (3, 8, 3)
         assert np.allclose(eps, [E[0, 0], E[1, 1], E[0, 1]], rtol=0, atol=1e-14)
         stretched = transform(ref, A, np.zeros(2)).reshape(-1, 2)
-        U = c2.elastic_energy(stretched, cnv, G, wdet, law, PARAMS)
+        U = c2.elastic_energy(stretched, cnv, G, wdet, HOOKE, hooke_params(plane))
         assert np.isclose(U, psi * wdet.sum(), rtol=1e-12)
 
 
-@pytest.mark.parametrize("law", LAWS)
-def test_uniaxial_stress(law):
+@pytest.mark.parametrize("plane", PLANES)
+def test_uniaxial_stress(plane):
     """Stretch (λ1, λ2) with S22 = 0: end forces ±λ1 S11 h w, S11 = E ε11 (plane stress) or
     E/(1 − ν²) ε11 (plane strain); the interior node is balanced."""
     nodes, conn, e0_el, lengths = mesh(2, 1.0, (0.0, 0.0))
     G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, (3, 2))
     cnv = beam2d.node_vector_connectivity(conn)
     stretch, eps11 = 1.01, 0.5 * (1.01**2 - 1.0)
-    lam, mu = PARAMS
-    lam = 2 * lam * mu / (lam + 2 * mu) if law == c2.LAW_HOOKE_PLANE_STRESS else lam
+    lam, mu = hooke.lame(YOUNG, POISSON)
+    lam = 2 * lam * mu / (lam + 2 * mu) if plane == "stress" else lam
     eps22 = -lam * eps11 / (lam + 2 * mu)
-    modulus = YOUNG if law == c2.LAW_HOOKE_PLANE_STRESS else YOUNG / (1 - POISSON**2)
+    modulus = YOUNG if plane == "stress" else YOUNG / (1 - POISSON**2)
     e_nv = transform(nodes, np.diag([stretch, np.sqrt(1 + 2 * eps22)]), np.zeros(2)).reshape(-1, 2)
-    Q = assemble(cnv, forces(e_nv, cnv, G, wdet, law), e_nv.shape[0])
+    Q = assemble(cnv, forces(e_nv, cnv, G, wdet, plane), e_nv.shape[0])
     P11 = stretch * modulus * eps11
     assert np.isclose(Q[6, 0], P11 * HEIGHT * WIDTH, rtol=1e-12)
     assert np.isclose(Q[0, 0], -P11 * HEIGHT * WIDTH, rtol=1e-12)
@@ -234,9 +244,9 @@ def test_uniaxial_stress(law):
 def test_unknown_law_rejected():
     e_nv, cnv, G, wdet = setup()
     with pytest.raises(ValueError):
-        c2.internal_forces(e_nv, cnv, G, wdet, 99, PARAMS, np.empty((3, 6, 2)))
+        c2.internal_forces(e_nv, cnv, G, wdet, 99, hooke_params("stress"), np.empty((3, 6, 2)))
     with pytest.raises(ValueError):
-        c2.internal_tangents(e_nv, cnv, G, wdet, 99, PARAMS, np.empty((3, 12, 12)))
+        c2.internal_tangents(e_nv, cnv, G, wdet, 99, hooke_params("stress"), np.empty((3, 12, 12)))
 
 
 # ------------------------------------------------------------------ mass and gravity
@@ -278,12 +288,12 @@ def test_mass_is_exact_and_volume_weights(monkeypatch):
 
 # ------------------------------------------------------------------ cantilever vs Euler–Bernoulli
 
-def cantilever_tip(n, poisson, law, length=1.0, h=0.01, w=0.01, young=2.0e11, load=0.05):
+def cantilever_tip(n, poisson, plane, length=1.0, h=0.01, w=0.01, young=2.0e11, load=0.05):
     """Static tip deflection over PL³/(3EI): dense Newton, node 0 clamped (its 6 dof removed)."""
     nodes, conn, e0_el, lengths = mesh(n, length, (0.0, 0.0))
     G, wdet = beam2d.reference_data(e0_el, lengths, h, w, (5, 3))
     cnv = beam2d.node_vector_connectivity(conn)
-    params = c2.hooke_params(young, poisson)
+    params = hooke_params(plane, young, poisson)
     dofs = (2 * cnv[:, :, None] + np.arange(2)).reshape(n, 12)
     ndof = 6 * (n + 1)
     free = np.arange(6, ndof)
@@ -294,8 +304,8 @@ def cantilever_tip(n, poisson, law, length=1.0, h=0.01, w=0.01, young=2.0e11, lo
     Kel = np.empty((n, 12, 12))
     for _ in range(10):
         Q = np.zeros(ndof)
-        np.add.at(Q, dofs, forces(e.reshape(-1, 2), cnv, G, wdet, law, params).reshape(n, 12))
-        c2.internal_tangents(e.reshape(-1, 2), cnv, G, wdet, law, params, Kel)
+        np.add.at(Q, dofs, forces(e.reshape(-1, 2), cnv, G, wdet, plane, params).reshape(n, 12))
+        c2.internal_tangents(e.reshape(-1, 2), cnv, G, wdet, HOOKE, params, Kel)
         K = np.zeros((ndof, ndof))
         np.add.at(K, (dofs[:, :, None], dofs[:, None, :]), Kel)
         de = np.linalg.solve(K[np.ix_(free, free)], (Q - F)[free])
@@ -310,19 +320,19 @@ def cantilever_tip(n, poisson, law, length=1.0, h=0.01, w=0.01, young=2.0e11, lo
 
 def test_cantilever_converges_to_euler_bernoulli():
     """L/h = 100, ν = 0: relative errors ≈ 6.2, 1.6, 0.39, 0.093 % for 2, 4, 8, 16 elements."""
-    ratio = {n: cantilever_tip(n, 0.0, c2.LAW_HOOKE_PLANE_STRESS) for n in (2, 4, 8, 16)}
+    ratio = {n: cantilever_tip(n, 0.0, "stress") for n in (2, 4, 8, 16)}
     err = {n: abs(r - 1.0) for n, r in ratio.items()}
     assert err[8] < 0.01
     assert err[2] > err[4] > err[8] > err[16]
     assert err[16] < 0.3 * err[8]               # second order: ratio ≈ 1/4
-    assert np.isclose(cantilever_tip(8, 0.0, c2.LAW_HOOKE_PLANE_STRAIN), ratio[8], rtol=1e-10)
+    assert np.isclose(cantilever_tip(8, 0.0, "strain"), ratio[8], rtol=1e-10)
 
 
 def test_cantilever_poisson_locking():
     """ν = 0.3: the constant ε22 through the height locks the Poisson contraction, so the bending
     stiffness tends to E/(1 − ν²) (plane stress) or λ + 2μ (plane strain) instead of E."""
     nu = POISSON
-    stress = cantilever_tip(16, nu, c2.LAW_HOOKE_PLANE_STRESS)
-    strain = cantilever_tip(16, nu, c2.LAW_HOOKE_PLANE_STRAIN)
+    stress = cantilever_tip(16, nu, "stress")
+    strain = cantilever_tip(16, nu, "strain")
     assert np.isclose(stress, (1 - nu**2) * 0.99907, rtol=2e-3)
     assert np.isclose(strain, (1 + nu) * (1 - 2 * nu) / (1 - nu) * 0.99907, rtol=2e-3)

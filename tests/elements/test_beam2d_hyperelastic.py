@@ -1,26 +1,25 @@
 """Hyperelastic laws (neo-Hookean, Mooney–Rivlin; paper and isochoric forms) on the planar beam:
-plane-strain restriction of the 3D laws (`continuum2d` module docstring; DESIGN §3, eq. 16)."""
+plane-strain restriction of the 3D laws (`kernels.elastic2d` module docstring; DESIGN §3, eq. 16)."""
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ancf_petsc.elements import beam2d, continuum as c3, continuum2d as c2
-from ancf_petsc.materials import mooney_rivlin, neo_hookean
+from ancf_petsc.elements import beam2d
+from ancf_petsc.kernels import elastic2d as c2, elastic3d as c3
+from ancf_petsc.materials import laws, mooney_rivlin, neo_hookean
 
 HEIGHT, WIDTH = 0.06, 0.1
 PHI, MU10, MU01, K = 2.0e6, 0.8e6, 0.2e6, 5.0e7
 NH = neo_hookean.params(PHI, K)
 MR = mooney_rivlin.params(MU10, MU01, K)
-# planar code -> (params, 3D code of `continuum`)
-LAWS = {
-    c2.LAW_NEO_HOOKEAN_PAPER: (NH, c3.LAW_NEO_HOOKEAN_PAPER),
-    c2.LAW_NEO_HOOKEAN_ISOCHORIC: (NH, c3.LAW_NEO_HOOKEAN_ISOCHORIC),
-    c2.LAW_MOONEY_RIVLIN_PAPER: (MR, c3.LAW_MOONEY_RIVLIN_PAPER),
-    c2.LAW_MOONEY_RIVLIN_ISOCHORIC: (MR, c3.LAW_MOONEY_RIVLIN_ISOCHORIC),
-}
-ISOCHORIC = [c2.LAW_NEO_HOOKEAN_ISOCHORIC, c2.LAW_MOONEY_RIVLIN_ISOCHORIC]
-PAPER = [c2.LAW_NEO_HOOKEAN_PAPER, c2.LAW_MOONEY_RIVLIN_PAPER]
+NH_PAPER, NH_ISO = laws.code("neo_hookean", "paper"), laws.code("neo_hookean", "isochoric")
+MR_PAPER, MR_ISO = laws.code("mooney_rivlin", "paper"), laws.code("mooney_rivlin", "isochoric")
+# planar code -> (params, 3D code of `elastic3d`): one law table, the same codes
+LAWS = {NH_PAPER: (NH, NH_PAPER), NH_ISO: (NH, NH_ISO), MR_PAPER: (MR, MR_PAPER),
+        MR_ISO: (MR, MR_ISO)}
+ISOCHORIC = [NH_ISO, MR_ISO]
+PAPER = [NH_PAPER, MR_PAPER]
 IN_PLANE = [0, 1, 3]            # Voigt 11, 22, 12 of the 3D 6-tuple
 SCALE = PHI * HEIGHT * WIDTH    # force scale
 
@@ -68,15 +67,15 @@ def forces(e_nv, cnv, G, wdet, law):
 
 
 def embed(J2):
-    """diag(J, 1) as the row-major 9-tuple of `continuum`."""
+    """diag(J, 1) as the row-major 9-tuple of `elastic3d`."""
     return (J2[0, 0], J2[0, 1], 0.0, J2[1, 0], J2[1, 1], 0.0, 0.0, 0.0, 1.0)
 
 
 def test_law_codes():
-    assert (c2.LAW_NEO_HOOKEAN_PAPER, c2.LAW_NEO_HOOKEAN_ISOCHORIC, c2.LAW_MOONEY_RIVLIN_PAPER,
-            c2.LAW_MOONEY_RIVLIN_ISOCHORIC) == (2, 3, 4, 5)
-    assert c2.HYPERELASTIC_LAWS == (2, 3, 4, 5)
-    assert {c2.LAW_HOOKE_PLANE_STRESS, c2.LAW_HOOKE_PLANE_STRAIN}.isdisjoint(c2.HYPERELASTIC_LAWS)
+    """One table for both dimensions: Hooke 0, then the hyperelastic (law, form) pairs."""
+    assert laws.HOOKE == 0
+    assert (NH_PAPER, NH_ISO, MR_PAPER, MR_ISO) == (1, 2, 3, 4)
+    assert laws.HOOKE not in LAWS
 
 
 @pytest.mark.parametrize("law", list(LAWS))
@@ -112,12 +111,12 @@ def test_pointwise_equals_3d_law_with_unit_out_of_plane_stretch(law):
 @pytest.mark.parametrize("law", ISOCHORIC)
 def test_isochoric_small_strain_tangent_is_plane_strain_hooke(law):
     """At C = I the isochoric forms linearize to Hooke with μ = φ (resp. 2(μ10 + μ01)) and
-    λ = k − 2μ/3: the element tangents at the reference coincide with LAW_HOOKE_PLANE_STRAIN."""
-    mu = PHI if law == c2.LAW_NEO_HOOKEAN_ISOCHORIC else 2.0 * (MU10 + MU01)
+    λ = k − 2μ/3: the element tangents at the reference coincide with plane-strain Hooke."""
+    mu = PHI if law == NH_ISO else 2.0 * (MU10 + MU01)
     hooke = np.array([K - 2.0 * mu / 3.0, mu])
     D, Dh = np.empty((3, 3)), np.empty((3, 3))
     c2.material_tangent(law, LAWS[law][0], (1.0, 0.0, 0.0, 1.0), D)
-    c2.material_tangent(c2.LAW_HOOKE_PLANE_STRAIN, hooke, (1.0, 0.0, 0.0, 1.0), Dh)
+    c2.material_tangent(laws.HOOKE, hooke, (1.0, 0.0, 0.0, 1.0), Dh)
     assert np.allclose(D, Dh, rtol=1e-13)
     nodes, conn, e0_el, lengths = mesh(3, 0.9)
     G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, (5, 3))
@@ -125,7 +124,7 @@ def test_isochoric_small_strain_tangent_is_plane_strain_hooke(law):
     e_nv = nodes.reshape(-1, 2)
     K1, K2 = np.empty((3, 12, 12)), np.empty((3, 12, 12))
     c2.internal_tangents(e_nv, cnv, G, wdet, law, LAWS[law][0], K1)
-    c2.internal_tangents(e_nv, cnv, G, wdet, c2.LAW_HOOKE_PLANE_STRAIN, hooke, K2)
+    c2.internal_tangents(e_nv, cnv, G, wdet, laws.HOOKE, hooke, K2)
     assert np.abs(K1 - K2).max() < 1e-12 * np.abs(K2).max()
 
 
@@ -187,7 +186,7 @@ def test_isochoric_reference_and_rigid_motion_are_force_free(law):
 def test_paper_force_rotates_with_the_body(law):
     """Paper forms carry S = 2∂Ψ/∂C ≠ 0 at C = I, but are objective: Q(R e + b) = R Q(e)."""
     params = LAWS[law][0]
-    s0 = PHI if law == c2.LAW_NEO_HOOKEAN_PAPER else 2.0 * (MU10 + 2.0 * MU01)
+    s0 = PHI if law == NH_PAPER else 2.0 * (MU10 + 2.0 * MU01)
     assert np.allclose(c2.pk2_stress(law, params, (1.0, 0.0, 0.0, 1.0)), [s0, s0, 0.0],
                        rtol=1e-14, atol=1e-14 * s0)
     rng = np.random.default_rng(3)
@@ -237,7 +236,7 @@ def test_plane_strain_uniaxial_stretch(law, stretch):
 
 def test_unknown_law_rejected():
     e_nv, cnv, G, wdet = deformed_mesh()
-    for law in (6, -1):
+    for law in (len(laws.FORMS), 99, -1):
         with pytest.raises(ValueError):
             c2.internal_forces(e_nv, cnv, G, wdet, law, MR, np.empty((3, 6, 2)))
         with pytest.raises(ValueError):

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from ancf_petsc.elements import continuum, plate, plate_meshes
+from ancf_petsc.elements import plate, plate_meshes
+from ancf_petsc.kernels import elastic3d as continuum
+from ancf_petsc.materials.laws import HOOKE
 from ancf_petsc.elements.quadrature import box_rule
 from ancf_petsc.materials.hooke import lame
 
@@ -27,7 +29,7 @@ def transform(nodes, A, b):
 
 def forces(e_nv, cnv, G, wdet):
     out = np.empty((cnv.shape[0], cnv.shape[1], 3))
-    continuum.internal_forces(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS, out)
+    continuum.internal_forces(e_nv, cnv, G, wdet, HOOKE, PARAMS, out)
     return out
 
 
@@ -199,7 +201,7 @@ def test_tangent_matches_central_differences_on_curved_patch():
     e_nv = cur.reshape(-1, 3) + 2e-2 * rng.standard_normal((cur.size // 3, 3))
     ne = len(patch)
     K = np.full((ne, 48, 48), np.nan)
-    continuum.internal_tangents(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS, K)
+    continuum.internal_tangents(e_nv, cnv, G, wdet, HOOKE, PARAMS, K)
     h = 1e-6
     Kfd = np.zeros_like(K)
     for el in range(ne):

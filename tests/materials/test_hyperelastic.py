@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ancf_petsc.elements import beam3d, continuum
+from ancf_petsc.elements import beam3d
+from ancf_petsc.kernels import elastic3d as continuum
+from ancf_petsc.materials import laws
+from ancf_petsc.materials.invariants import fill_tangent, inverse
 from ancf_petsc.materials import mooney_rivlin as mr
 from ancf_petsc.materials import neo_hookean as nh
 
@@ -17,20 +20,32 @@ WIDTH, HEIGHT = 0.1, 0.08
 MU10, MU01 = 0.8e6, 0.2e6                      # Table 1
 PHI = nh.phi_from_mooney_rivlin(MU10, MU01)    # same small-strain shear modulus (DESIGN §8)
 
-NH_PAPER = continuum.LAW_NEO_HOOKEAN_PAPER
-NH_ISO = continuum.LAW_NEO_HOOKEAN_ISOCHORIC
-MR_PAPER = continuum.LAW_MOONEY_RIVLIN_PAPER
-MR_ISO = continuum.LAW_MOONEY_RIVLIN_ISOCHORIC
+NH_PAPER = laws.code("neo_hookean", "paper")
+NH_ISO = laws.code("neo_hookean", "isochoric")
+MR_PAPER = laws.code("mooney_rivlin", "paper")
+MR_ISO = laws.code("mooney_rivlin", "isochoric")
 LAWS = [NH_PAPER, NH_ISO, MR_PAPER, MR_ISO]
 PAPER = {NH_PAPER, MR_PAPER}
 
+
+
+def pointwise(point):
+    """(Ψ(C, J, *p), S(C, J, *p), fill D(C, J, *p, D)) of a law-table point function."""
+    def psi(C, dj, *p):
+        return point(np.array(p), C, dj)[0]
+
+    def pk2(C, dj, *p):
+        return point(np.array(p), C, dj)[1]
+
+    def tangent(C, dj, *args):
+        *p, D = args
+        fill_tangent(D, C, inverse(C, dj * dj), *point(np.array(p), C, dj)[2])
+    return psi, pk2, tangent
+
+
 # pointwise functions per law: (Ψ, S, D)
-POINTWISE = {
-    NH_PAPER: (nh.energy_density_paper, nh.pk2_stress_paper, nh.tangent_paper),
-    NH_ISO: (nh.energy_density_isochoric, nh.pk2_stress_isochoric, nh.tangent_isochoric),
-    MR_PAPER: (mr.energy_density_paper, mr.pk2_stress_paper, mr.tangent_paper),
-    MR_ISO: (mr.energy_density_isochoric, mr.pk2_stress_isochoric, mr.tangent_isochoric),
-}
+POINTWISE = {NH_PAPER: pointwise(nh.point_paper), NH_ISO: pointwise(nh.point_isochoric),
+             MR_PAPER: pointwise(mr.point_paper), MR_ISO: pointwise(mr.point_isochoric)}
 
 VI, VJ = [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]
 

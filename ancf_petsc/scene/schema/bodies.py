@@ -9,7 +9,7 @@ from ..errors import SceneError
 from ..checks import POSITIVE, Rule, greater, Each, at_least, in_range, one_of
 from ..kinds import FLOAT, IDENT, INT, INT2, INT3, SPACE, STRING, VEC3, Kind, Vector, type_name
 from ..spec import OPTIONAL, Field, Table, Variant
-from .fields import body_field, material_field, node_field
+from ..fields import body_field, material_field, node_field
 
 
 class _Inertia(Kind):

@@ -6,7 +6,7 @@ from ..checks import POSITIVE, one_of, required_iff
 from ..kinds import FLOAT, NODE, SPACE, STRING, Vector
 from ..nodes import NODE_VECTORS
 from ..spec import OPTIONAL, Field, Table, Variant
-from .fields import body_field, node_field
+from ..fields import body_field, node_field
 
 RAMPS = ("constant", "cosine", "linear")
 

@@ -1,91 +1,79 @@
-"""``[materials.<name>]``: constitutive law (one variant per law) and internal damping."""
+"""``[materials.<name>]``: constitutive law (one variant per law) and internal damping, both
+generated from the law table :mod:`ancf_petsc.materials.laws` (a law registered there is a
+scene key here, with its documentation)."""
 
 from __future__ import annotations
 
+from ...materials.laws import DAMPING, LAWS, Param
+from ..checks import POSITIVE, Check, Rule, at_least, between, greater, one_of
 from ..errors import SceneError
-from ..checks import POSITIVE, Rule, at_least, between, one_of
 from ..kinds import FLOAT, STRING
-from ..spec import OPTIONAL, Field, Table, Variant
+from ..spec import OPTIONAL, REQUIRED, Field, Table, Variant
 
-DAMPING_KEYS = {"none": (), "navier_stokes": ("viscosity",),
-                "kelvin_voigt": ("gamma_v1", "gamma_v2")}
-DAMPING_OPTIONAL = {"navier_stokes": ("bulk_viscosity",), "kelvin_voigt": ("kelvin_voigt_form",)}
+DAMPING_KEYS = {d.name: tuple(p.key for p in d.params) for d in DAMPING.values()}
+DAMPING_OPTIONAL = {d.name: tuple(p.key for p in d.optional) for d in DAMPING.values()
+                    if d.optional}
+
+
+def _check(p: Param) -> Check | None:
+    """The scene check of a law parameter's bounds or choices."""
+    if p.choices:
+        return one_of(*p.choices)
+    if p.lo is not None and p.hi is not None:
+        return between(p.lo, p.hi, lo_open=p.lo_open, hi_open=p.hi_open)
+    if p.lo is not None:
+        return greater(p.lo) if p.lo_open else at_least(p.lo)
+    return None
+
+
+def _field(p: Param, *, optional: bool = False, prefix: str = "") -> Field:
+    default = OPTIONAL if optional else (REQUIRED if p.default is None else p.default)
+    return Field(p.key, STRING if p.choices else FLOAT, prefix + p.doc, unit=p.unit,
+                 default=default, check=_check(p))
 
 
 def _damping_keys(table: dict, path: str) -> None:
-    model = table["damping"]
-    for key in DAMPING_KEYS[model]:
+    name = table["damping"]
+    for key in DAMPING_KEYS[name]:
         if table[key] is None:
-            raise SceneError(f"{path}.{key}", f"missing required key for damping = {model!r}")
-    allowed = DAMPING_KEYS[model] + DAMPING_OPTIONAL.get(model, ())
+            raise SceneError(f"{path}.{key}", f"missing required key for damping = {name!r}")
+    allowed = DAMPING_KEYS[name] + DAMPING_OPTIONAL.get(name, ())
     every = {k for m in DAMPING_KEYS for k in DAMPING_KEYS[m] + DAMPING_OPTIONAL.get(m, ())}
     for key in sorted(every - set(allowed)):
         if table[key] is not None:
-            raise SceneError(f"{path}.{key}", f"not allowed for damping = {model!r}")
-    if model == "kelvin_voigt" and table["law"] != "hooke":
-        raise SceneError(f"{path}.damping", "kelvin_voigt needs the small-strain moduli of "
-                                            "law = 'hooke'")
+            raise SceneError(f"{path}.{key}", f"not allowed for damping = {name!r}")
+    law = DAMPING[name].needs_law
+    if law is not None and table["law"] != law:
+        raise SceneError(f"{path}.damping", f"{name} needs the small-strain moduli of "
+                                            f"law = {law!r}")
 
 
 damping_keys = Rule("the keys of the chosen `damping` model are required, those of the "
-                    "others rejected; kelvin_voigt needs law = 'hooke'", _damping_keys)
+                    "others rejected; " + "; ".join(f"{d.name} needs law = {d.needs_law!r}"
+                                                    for d in DAMPING.values() if d.needs_law),
+                    _damping_keys)
+
+
+def _law_variant(law) -> Variant:
+    fields = tuple(_field(p) for p in law.params)
+    if law.form_names:
+        fields += (Field("form", STRING, law.form_doc, default=law.default_form,
+                         check=one_of(*law.form_names)),)
+    return Variant(law.doc, fields=fields)
+
+
+_DAMPING_DOC = [d.doc for d in DAMPING.values()]
 
 MATERIAL = Table(
     fields=(
         Field("law", STRING, "Constitutive law (selects the keys below)."),
         Field("density", FLOAT, "Mass density in the reference configuration.",
               unit="kg/m^3", check=POSITIVE),
-        Field("damping", STRING, "Internal damping: 'none', 'navier_stokes' (objective "
-              "viscous stress of paper eqs. 8, 9, 13: sigma_v = lambda tr(D) I + 2 mu D, "
-              "D = J^-T eps_dot J^-1) or 'kelvin_voigt' (small-strain model of eq. 7).",
-              default="none", check=one_of("none", "navier_stokes", "kelvin_voigt")),
-        Field("viscosity", FLOAT, "navier_stokes: dynamic viscosity mu (mu = G gamma_v2 in "
-              "small deformations, paper §3.2); 0 builds no damping term.", unit="Pa s",
-              default=OPTIONAL, check=at_least(0)),
-        Field("bulk_viscosity", FLOAT, "navier_stokes: second viscosity lambda of eq. 8 "
-              "(default 0: eq. 13).", unit="Pa s", default=OPTIONAL),
-        Field("gamma_v1", FLOAT, "kelvin_voigt: volumetric dissipation factor.", unit="s",
-              default=OPTIONAL, check=at_least(0)),
-        Field("gamma_v2", FLOAT, "kelvin_voigt: deviatoric dissipation factor.", unit="s",
-              default=OPTIONAL, check=at_least(0)),
-        Field("kelvin_voigt_form", STRING, "kelvin_voigt: 'paper' (eq. 7 as printed: "
-              "xi = gamma_v1 lambda_Lame) or 'decoupled' (bulk viscosity gamma_v1 K).",
-              default=OPTIONAL, check=one_of("paper", "decoupled")),
-    ),
+        Field("damping", STRING, "Internal damping: " + ", ".join(_DAMPING_DOC[:-1]) + " or "
+              + _DAMPING_DOC[-1] + ".", default="none", check=one_of(*DAMPING)),
+    ) + tuple(_field(p, optional=True, prefix=f"{d.name}: ")
+              for d in DAMPING.values() for p in d.params + d.optional),
     rules=(damping_keys,),
     discriminator="law",
-    variants={
-        "hooke": Variant(
-            "Continuum St. Venant-Kirchhoff (Hooke) law, S = lambda tr(E) I + 2 G E.",
-            fields=(
-                Field("young", FLOAT, "Young's modulus.", unit="Pa", check=POSITIVE),
-                Field("poisson", FLOAT, "Poisson's ratio.", default=0.0,
-                      check=between(-1, 0.5, lo_open=True, hi_open=True)),
-            )),
-        "neo_hookean": Variant(
-            "Incompressible neo-Hookean law with the volumetric penalty k (J - 1)^2 / 2 "
-            "(paper eq. 16); on beam2d in plane strain.",
-            fields=(
-                Field("phi", FLOAT, "Material constant phi (small-strain shear modulus).",
-                      unit="Pa", check=POSITIVE),
-                Field("k", FLOAT, "Incompressibility (penalty) constant.", unit="Pa",
-                      check=POSITIVE),
-                Field("form", STRING, "'isochoric' (decoupled, stress-free at the reference; "
-                      "the default) or 'paper' (eq. 16 as printed: S = phi I at C = I, the "
-                      "body first contracts by about phi / k).", default="isochoric",
-                      check=one_of("isochoric", "paper")),
-            )),
-        "mooney_rivlin": Variant(
-            "Incompressible Mooney-Rivlin law with the volumetric penalty (paper eq. 16); "
-            "on beam2d in plane strain.",
-            fields=(
-                Field("mu10", FLOAT, "Material constant mu10.", unit="Pa", check=at_least(0)),
-                Field("mu01", FLOAT, "Material constant mu01.", unit="Pa", check=at_least(0)),
-                Field("k", FLOAT, "Incompressibility (penalty) constant.", unit="Pa",
-                      check=POSITIVE),
-                Field("form", STRING, "'isochoric' (default) or 'paper' (eq. 16 as printed: "
-                      "S = 2 (mu10 + 2 mu01) I at C = I).", default="isochoric",
-                      check=one_of("isochoric", "paper")),
-            )),
-    },
+    variants={name: _law_variant(law) for name, law in LAWS.items()},
 )

@@ -6,7 +6,7 @@ from ..errors import SceneError
 from ..checks import Rule, one_of
 from ..kinds import NODE, STRING, IDENT
 from ..spec import OPTIONAL, Field, Table
-from .fields import body_field
+from ..fields import body_field
 
 NODE_QUANTITIES = ("position", "displacement")
 """Probe quantities of one node (the probe's `node`)."""

@@ -1,8 +1,9 @@
-"""Internal-damping (viscous) ANCF kernels in 2D, the planar counterpart of `viscous.py`
+"""Internal-damping (viscous) ANCF kernels in 2D, the planar counterpart of `viscous3d`
 (Grossi & Shabana 2019, eqs. 5–9, 12–14; DESIGN §3; planar examples §§8.4, 8.5).
 
 Node vectors e_a, ė_a ∈ R², J = Σ_a e_a ⊗ G_a and J̇ = Σ_a ė_a ⊗ G_a are 2×2, element dof 2a + i,
-Q_v,a = Σ_q wdet (J S_v) G_a with wdet = w·width·det J0 (as `continuum2d`). Models:
+Q_v,a = Σ_q wdet (J S_v) G_a with wdet = w·width·det J0 (as `elastic2d`). Damping laws
+(kernel code from `materials.laws.DAMPING`):
 
     VISCOUS_NAVIER_STOKES = 0   params = [λ, μ]   S_v = det J · J⁻¹(λ tr(D) I₂ + 2μ D)J⁻ᵀ,
                                                   D = J⁻ᵀ ε̇ J⁻¹                  (eqs. 8, 9, 13)
@@ -13,11 +14,11 @@ out-of-plane stretch is 1 and its rate 0 (D33 = ε̇33 = 0, D13 = D23 = 0), det 
 out-of-plane viscous stress (σ33 = λ tr D) does no work. The kernels therefore use the 3D laws
 restricted to the plane (plane strain rate) with the params as given. With λ = 0 (the paper's
 eq. 13) Navier–Stokes needs no assumption at all: σ33 = 0 already. For a plane-stress viscous
-response (S33 = 0, as the plane-stress elastic default of `continuum2d`) condense the first
-coefficient with `planar_params(params, "stress")`: λ̄ = 2λμ/(λ + 2μ) (resp. ξ̄ = 2ξβ/(ξ + 2β)),
-which is exact at small strain and leaves λ = 0 unchanged.
+response (S33 = 0, as the plane-stress elastic default of `elastic2d`) condense the first
+coefficient with `materials.plane.plane_params(params, "stress")`: λ̄ = 2λμ/(λ + 2μ)
+(resp. ξ̄ = 2ξβ/(ξ + 2β)), which is exact at small strain and leaves λ = 0 unchanged.
 
-Tangents have the block form of `viscous.py` with 2-vectors and 2×2 M, N (formulas there and
+Tangents have the block form of `viscous3d` with 2-vectors and 2×2 M, N (formulas there and
 in `materials.navier_stokes`). Data layout: e_nv, ed_nv (n_vectors, 2); conn_nv (ne, na) int64;
 G (ne, nq, na, 2); wdet (ne, nq). Symmetric tensors are Voigt 3-tuples (11, 22, 12), J the
 row-major 4-tuple. Serial kernels, scratch once per call.
@@ -26,37 +27,24 @@ row-major 4-tuple. Serial kernels, scratch once per call.
 import numpy as np
 from numba import njit
 
+from ..jit import FASTMATH, LANES
 from ..materials import kelvin_voigt as kv
 from ..materials import navier_stokes as ns
+from ..materials.laws import DAMPING
 
 __all__ = [
-    "VISCOUS_NAVIER_STOKES", "VISCOUS_KELVIN_VOIGT", "planar_params", "viscous_forces",
+    "VISCOUS_NAVIER_STOKES", "VISCOUS_KELVIN_VOIGT", "viscous_forces",
     "viscous_tangents", "dissipation", "strain_rate_at_points", "viscous_stress_at_points",
 ]
 
-VISCOUS_NAVIER_STOKES = 0
-VISCOUS_KELVIN_VOIGT = 1
-
-FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
-_LANES = 8
-
-
-def planar_params(params, plane="stress"):
-    """In-plane params from 3D ones [λ, μ] (or [ξ, β]): "strain" as is (D33 = 0), "stress"
-    with the first coefficient condensed for S33 = 0: λ̄ = 2λμ/(λ + 2μ)."""
-    lam, mu = (float(v) for v in params)
-    if plane == "strain":
-        return np.array([lam, mu], dtype=np.float64)
-    if plane == "stress":
-        den = lam + 2.0 * mu
-        return np.array([2.0 * lam * mu / den if den != 0.0 else 0.0, mu], dtype=np.float64)
-    raise ValueError(f"plane must be 'stress' or 'strain', got {plane!r}")
+VISCOUS_NAVIER_STOKES = DAMPING["navier_stokes"].code
+VISCOUS_KELVIN_VOIGT = DAMPING["kelvin_voigt"].code
 
 
 # --------------------------------------------------------------------------- helpers
 
 @njit(cache=True, inline="always")
-def _check(e_nv, ed_nv, conn_nv, G, wdet, model):
+def _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law):
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
     if G.shape[3] != 2 or e_nv.shape[1] != 2 or ed_nv.shape[1] != 2:
         raise ValueError("planar viscous kernels: G[..., 2], e_nv[:, 2], ed_nv[:, 2] expected")
@@ -66,8 +54,8 @@ def _check(e_nv, ed_nv, conn_nv, G, wdet, model):
         raise ValueError("conn_nv must be (ne, na) matching G (ne, nq, na, 2)")
     if wdet.shape[0] != ne or wdet.shape[1] != nq:
         raise ValueError("wdet must be (ne, nq) matching G")
-    if model != VISCOUS_NAVIER_STOKES and model != VISCOUS_KELVIN_VOIGT:
-        raise ValueError("unknown viscous model code")
+    if damping_law != VISCOUS_NAVIER_STOKES and damping_law != VISCOUS_KELVIN_VOIGT:
+        raise ValueError("unknown damping law code")
     return ne, nq, na
 
 
@@ -101,16 +89,16 @@ def _jacobians(ee, ed, G, el, q, na):
 
 
 @njit(cache=True, inline="always")
-def _pk2(model, params, J, Jd):
-    if model == VISCOUS_NAVIER_STOKES:
+def _pk2(damping_law, params, J, Jd):
+    if damping_law == VISCOUS_NAVIER_STOKES:
         return ns.pk2_stress_2d(J, Jd, params[0], params[1])
     return kv.pk2_stress_2d(kv.strain_rate_2d(J, Jd), params[0], params[1])
 
 
 @njit(cache=True, inline="always")
-def _first_piola(model, params, J, Jd):
+def _first_piola(damping_law, params, J, Jd):
     """P_v = J S_v (row-major 4-tuple)."""
-    s11, s22, s12 = _pk2(model, params, J, Jd)
+    s11, s22, s12 = _pk2(damping_law, params, J, Jd)
     j00, j01, j10, j11 = J
     return (j00 * s11 + j01 * s12, j00 * s12 + j01 * s22,
             j10 * s11 + j11 * s12, j10 * s12 + j11 * s22)
@@ -119,9 +107,9 @@ def _first_piola(model, params, J, Jd):
 # --------------------------------------------------------------------------- forces, power
 
 @njit(cache=True, fastmath=FASTMATH)
-def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, model, params, out):
+def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, damping_law, params, out):
     """Q_v per element (ne, na, 2) into out: Q_a = Σ_q wdet (J S_v) G_a (eqs. 12, 14)."""
-    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, model)
+    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law)
     ee = np.empty((na, 2))
     ed = np.empty((na, 2))
     for el in range(ne):
@@ -131,7 +119,7 @@ def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, model, params, out):
             out[el, a, 1] = 0.0
         for q in range(nq):
             J, Jd = _jacobians(ee, ed, G, el, q, na)
-            p00, p01, p10, p11 = _first_piola(model, params, J, Jd)
+            p00, p01, p10, p11 = _first_piola(damping_law, params, J, Jd)
             w = wdet[el, q]
             for a in range(na):
                 g0 = w * G[el, q, a, 0]
@@ -141,9 +129,9 @@ def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, model, params, out):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def dissipation(e_nv, ed_nv, conn_nv, G, wdet, model, params):
+def dissipation(e_nv, ed_nv, conn_nv, G, wdet, damping_law, params):
     """Dissipated power Σ Q_v·ė = Σ_q wdet S_v:ε̇ (≥ 0 for admissible params)."""
-    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, model)
+    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law)
     ee = np.empty((na, 2))
     ed = np.empty((na, 2))
     total = 0.0
@@ -151,7 +139,7 @@ def dissipation(e_nv, ed_nv, conn_nv, G, wdet, model, params):
         _gather(e_nv, ed_nv, conn_nv, el, na, ee, ed)
         for q in range(nq):
             J, Jd = _jacobians(ee, ed, G, el, q, na)
-            s11, s22, s12 = _pk2(model, params, J, Jd)
+            s11, s22, s12 = _pk2(damping_law, params, J, Jd)
             r11, r22, r12 = kv.strain_rate_2d(J, Jd)
             total += wdet[el, q] * (s11 * r11 + s22 * r22 + 2.0 * s12 * r12)
     return total
@@ -175,11 +163,11 @@ def strain_rate_at_points(e_nv, ed_nv, conn_nv, G):
 
 
 @njit(cache=True)
-def viscous_stress_at_points(e_nv, ed_nv, conn_nv, G, model, params):
-    """S_v (ne, nq, 3), Voigt (11, 22, 12), of `model` at every point."""
+def viscous_stress_at_points(e_nv, ed_nv, conn_nv, G, damping_law, params):
+    """S_v (ne, nq, 3), Voigt (11, 22, 12), of `damping_law` at every point."""
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
-    if model != VISCOUS_NAVIER_STOKES and model != VISCOUS_KELVIN_VOIGT:
-        raise ValueError("unknown viscous model code")
+    if damping_law != VISCOUS_NAVIER_STOKES and damping_law != VISCOUS_KELVIN_VOIGT:
+        raise ValueError("unknown damping law code")
     out = np.empty((ne, nq, 3))
     ee = np.empty((na, 2))
     ed = np.empty((na, 2))
@@ -187,7 +175,7 @@ def viscous_stress_at_points(e_nv, ed_nv, conn_nv, G, model, params):
         _gather(e_nv, ed_nv, conn_nv, el, na, ee, ed)
         for q in range(nq):
             J, Jd = _jacobians(ee, ed, G, el, q, na)
-            s = _pk2(model, params, J, Jd)
+            s = _pk2(damping_law, params, J, Jd)
             for k in range(3):
                 out[el, q, k] = s[k]
     return out
@@ -324,10 +312,10 @@ def _state_blocks(X, Y, A, B, Z, N, WL, WM, na, nqp, K):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def viscous_tangents(e_nv, ed_nv, conn_nv, G, wdet, model, params, out_de, out_ded):
+def viscous_tangents(e_nv, ed_nv, conn_nv, G, wdet, damping_law, params, out_de, out_ded):
     """∂Q_v/∂e into out_de and ∂Q_v/∂ė (symmetric) into out_ded, each (ne, 2na, 2na), dof 2a + i."""
-    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, model)
-    nqp = ((nq + _LANES - 1) // _LANES) * _LANES
+    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law)
+    nqp = ((nq + LANES - 1) // LANES) * LANES
     ee = np.empty((na, 2))
     ed = np.empty((na, 2))
     X = np.zeros((na, 2, nqp))
@@ -343,7 +331,7 @@ def viscous_tangents(e_nv, ed_nv, conn_nv, G, wdet, model, params, out_de, out_d
     p1 = params[1]
     for el in range(ne):
         _gather(e_nv, ed_nv, conn_nv, el, na, ee, ed)
-        if model == VISCOUS_NAVIER_STOKES:
+        if damping_law == VISCOUS_NAVIER_STOKES:
             _ns_tables(ee, ed, G, wdet, el, nq, na, p0, p1, X, A, B, N, M, WL, WM)
             _rate_blocks(X, X, M, WL, WM, na, nqp, out_ded[el])
             _state_blocks(X, X, A, B, Z, N, WL, WM, na, nqp, out_de[el])

@@ -6,7 +6,8 @@ wdet = w·det J0):
     J = Σ_a e_a ⊗ G_a,   J̇ = Σ_a ė_a ⊗ G_a,   ε̇ = ½(J̇ᵀJ + JᵀJ̇),
     Q_v,a = Σ_q wdet (J S_v) G_a                                                   (eqs. 12, 14)
 
-so that M ë = Q_ext − Q_int − Q_v. Models (integer code, float64 params):
+so that M ë = Q_ext − Q_int − Q_v. Damping laws (kernel code from `materials.laws.DAMPING`,
+float64 params):
 
     VISCOUS_NAVIER_STOKES = 0   params = [λ, μ]   S_v = det J · J⁻¹(λ tr(D) I + 2μ D)J⁻ᵀ,
                                                   D = J⁻ᵀ ε̇ J⁻¹                (eqs. 8, 9, 13)
@@ -31,33 +32,31 @@ the dependence of S_v and ε̇ on J). Both laws give per point blocks of one sha
 two passes: point tables (point-major, padded with zero-weight points to whole SIMD vectors),
 then one register reduction over the points per block pair.
 
-Data layout as `continuum.py`: e_nv, ed_nv (n_vectors, 3); conn_nv (ne, na) int64; G
+Data layout as `elastic3d`: e_nv, ed_nv (n_vectors, 3); conn_nv (ne, na) int64; G
 (ne, nq, na, 3); wdet (ne, nq); element dof 3a + i. Serial kernels, scratch once per call.
 """
 
 import numpy as np
 from numba import njit
 
+from ..jit import FASTMATH, LANES
 from ..materials import kelvin_voigt as kv
 from ..materials import navier_stokes as ns
+from ..materials.laws import DAMPING
 
 __all__ = [
     "VISCOUS_NAVIER_STOKES", "VISCOUS_KELVIN_VOIGT", "viscous_forces", "viscous_tangents",
     "dissipation", "strain_rate_at_points", "viscous_stress_at_points",
 ]
 
-VISCOUS_NAVIER_STOKES = 0
-VISCOUS_KELVIN_VOIGT = 1
-
-# Reassociation and FMA contraction only; no nnan/ninf so that a NaN state stays visible.
-FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
-_LANES = 8
+VISCOUS_NAVIER_STOKES = DAMPING["navier_stokes"].code
+VISCOUS_KELVIN_VOIGT = DAMPING["kelvin_voigt"].code
 
 
 # --------------------------------------------------------------------------- helpers
 
 @njit(cache=True, inline="always")
-def _check(e_nv, ed_nv, conn_nv, G, wdet, model):
+def _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law):
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
     if G.shape[3] != 3 or e_nv.shape[1] != 3 or ed_nv.shape[1] != 3:
         raise ValueError("viscous kernels are 3D: G[..., 3], e_nv[:, 3], ed_nv[:, 3] expected")
@@ -67,8 +66,8 @@ def _check(e_nv, ed_nv, conn_nv, G, wdet, model):
         raise ValueError("conn_nv must be (ne, na) matching G (ne, nq, na, 3)")
     if wdet.shape[0] != ne or wdet.shape[1] != nq:
         raise ValueError("wdet must be (ne, nq) matching G")
-    if model != VISCOUS_NAVIER_STOKES and model != VISCOUS_KELVIN_VOIGT:
-        raise ValueError("unknown viscous model code")
+    if damping_law != VISCOUS_NAVIER_STOKES and damping_law != VISCOUS_KELVIN_VOIGT:
+        raise ValueError("unknown damping law code")
     return ne, nq, na
 
 
@@ -120,17 +119,17 @@ def _jacobians(ee, ed, G, el, q, na):
 
 
 @njit(cache=True, inline="always")
-def _pk2(model, params, J, Jd):
-    """S_v (Voigt 6-tuple) of `model` at (J, J̇)."""
-    if model == VISCOUS_NAVIER_STOKES:
+def _pk2(damping_law, params, J, Jd):
+    """S_v (Voigt 6-tuple) of `damping_law` at (J, J̇)."""
+    if damping_law == VISCOUS_NAVIER_STOKES:
         return ns.pk2_stress(J, Jd, params[0], params[1])
     return kv.pk2_stress(kv.strain_rate(J, Jd), params[0], params[1])
 
 
 @njit(cache=True, inline="always")
-def _first_piola(model, params, J, Jd):
+def _first_piola(damping_law, params, J, Jd):
     """P_v = J S_v (row-major 9-tuple); for Navier–Stokes P_v = det J σ_v J⁻ᵀ."""
-    if model == VISCOUS_NAVIER_STOKES:
+    if damping_law == VISCOUS_NAVIER_STOKES:
         det, H = ns.inverse_and_det(J)
         s11, s22, s33, s12, s13, s23 = ns.cauchy_stress(ns.velocity_gradient(Jd, H),
                                                          params[0], params[1])
@@ -158,9 +157,9 @@ def _first_piola(model, params, J, Jd):
 # --------------------------------------------------------------------------- forces, power
 
 @njit(cache=True, fastmath=FASTMATH)
-def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, model, params, out):
+def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, damping_law, params, out):
     """Q_v per element (ne, na, 3) into out: Q_a = Σ_q wdet (J S_v) G_a (eqs. 12, 14)."""
-    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, model)
+    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law)
     ee = np.empty((na, 3))
     ed = np.empty((na, 3))
     for el in range(ne):
@@ -171,7 +170,7 @@ def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, model, params, out):
             out[el, a, 2] = 0.0
         for q in range(nq):
             J, Jd = _jacobians(ee, ed, G, el, q, na)
-            p00, p01, p02, p10, p11, p12, p20, p21, p22 = _first_piola(model, params, J, Jd)
+            p00, p01, p02, p10, p11, p12, p20, p21, p22 = _first_piola(damping_law, params, J, Jd)
             w = wdet[el, q]
             for a in range(na):
                 g0 = w * G[el, q, a, 0]
@@ -183,9 +182,9 @@ def viscous_forces(e_nv, ed_nv, conn_nv, G, wdet, model, params, out):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def dissipation(e_nv, ed_nv, conn_nv, G, wdet, model, params):
+def dissipation(e_nv, ed_nv, conn_nv, G, wdet, damping_law, params):
     """Dissipated power Σ Q_v·ė = Σ_q wdet S_v:ε̇ (≥ 0 for admissible params)."""
-    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, model)
+    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law)
     ee = np.empty((na, 3))
     ed = np.empty((na, 3))
     total = 0.0
@@ -193,7 +192,7 @@ def dissipation(e_nv, ed_nv, conn_nv, G, wdet, model, params):
         _gather(e_nv, ed_nv, conn_nv, el, na, ee, ed)
         for q in range(nq):
             J, Jd = _jacobians(ee, ed, G, el, q, na)
-            if model == VISCOUS_NAVIER_STOKES:
+            if damping_law == VISCOUS_NAVIER_STOKES:
                 det, H = ns.inverse_and_det(J)
                 p = ns.dissipation_density(det, ns.velocity_gradient(Jd, H), params[0], params[1])
             else:
@@ -220,11 +219,11 @@ def strain_rate_at_points(e_nv, ed_nv, conn_nv, G):
 
 
 @njit(cache=True)
-def viscous_stress_at_points(e_nv, ed_nv, conn_nv, G, model, params):
-    """S_v (ne, nq, 6), Voigt (11, 22, 33, 12, 13, 23), of `model` at every point."""
+def viscous_stress_at_points(e_nv, ed_nv, conn_nv, G, damping_law, params):
+    """S_v (ne, nq, 6), Voigt (11, 22, 33, 12, 13, 23), of `damping_law` at every point."""
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
-    if model != VISCOUS_NAVIER_STOKES and model != VISCOUS_KELVIN_VOIGT:
-        raise ValueError("unknown viscous model code")
+    if damping_law != VISCOUS_NAVIER_STOKES and damping_law != VISCOUS_KELVIN_VOIGT:
+        raise ValueError("unknown damping law code")
     out = np.empty((ne, nq, 6))
     ee = np.empty((na, 3))
     ed = np.empty((na, 3))
@@ -232,7 +231,7 @@ def viscous_stress_at_points(e_nv, ed_nv, conn_nv, G, model, params):
         _gather(e_nv, ed_nv, conn_nv, el, na, ee, ed)
         for q in range(nq):
             J, Jd = _jacobians(ee, ed, G, el, q, na)
-            s = _pk2(model, params, J, Jd)
+            s = _pk2(damping_law, params, J, Jd)
             for k in range(6):
                 out[el, q, k] = s[k]
     return out
@@ -434,10 +433,10 @@ def _store(K, a, b, k00, k01, k02, k10, k11, k12, k20, k21, k22):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def viscous_tangents(e_nv, ed_nv, conn_nv, G, wdet, model, params, out_de, out_ded):
+def viscous_tangents(e_nv, ed_nv, conn_nv, G, wdet, damping_law, params, out_de, out_ded):
     """∂Q_v/∂e into out_de and ∂Q_v/∂ė (symmetric) into out_ded, each (ne, 3na, 3na), dof 3a + i."""
-    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, model)
-    nqp = ((nq + _LANES - 1) // _LANES) * _LANES
+    ne, nq, na = _check(e_nv, ed_nv, conn_nv, G, wdet, damping_law)
+    nqp = ((nq + LANES - 1) // LANES) * LANES
     ee = np.empty((na, 3))
     ed = np.empty((na, 3))
     # point-major tables; padding columns (q >= nq) and unused tables stay zero
@@ -454,7 +453,7 @@ def viscous_tangents(e_nv, ed_nv, conn_nv, G, wdet, model, params, out_de, out_d
     p1 = params[1]
     for el in range(ne):
         _gather(e_nv, ed_nv, conn_nv, el, na, ee, ed)
-        if model == VISCOUS_NAVIER_STOKES:
+        if damping_law == VISCOUS_NAVIER_STOKES:
             _ns_tables(ee, ed, G, wdet, el, nq, na, p0, p1, X, A, B, N, M, WL, WM)
             _rate_blocks(X, X, M, WL, WM, na, nqp, out_ded[el])
             _state_blocks(X, X, A, B, Z, N, WL, WM, na, nqp, out_de[el])

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
-from ancf_petsc.elements import beam2d, beam3d, viscous, viscous2d
+from ancf_petsc.elements import beam2d, beam3d
+from ancf_petsc.kernels import viscous2d, viscous3d as viscous
 from ancf_petsc.materials import kelvin_voigt as kv
 from ancf_petsc.materials import navier_stokes as ns
+from ancf_petsc.materials.plane import plane_params
 
 WIDTH, HEIGHT, YOUNG, POISSON = 0.1, 0.08, 2.0e7, 0.3
 NS_PARAMS = ns.navier_stokes_params(150.0, lam=40.0)      # λ ≠ 0 exercises every term
@@ -222,11 +224,11 @@ def test_planar_kernels_match_3d_plane_motion():
 
 
 def test_planar_params():
-    assert np.allclose(viscous2d.planar_params([0.0, 5.0]), [0.0, 5.0])
-    assert np.allclose(viscous2d.planar_params([3.0, 5.0], "stress"), [2 * 3 * 5 / 13, 5.0])
-    assert np.allclose(viscous2d.planar_params([3.0, 5.0], "strain"), [3.0, 5.0])
+    assert np.allclose(plane_params([0.0, 5.0], "stress"), [0.0, 5.0])
+    assert np.allclose(plane_params([3.0, 5.0], "stress"), [2 * 3 * 5 / 13, 5.0])
+    assert np.allclose(plane_params([3.0, 5.0], "strain"), [3.0, 5.0])
     with pytest.raises(ValueError):
-        viscous2d.planar_params([3.0, 5.0], "membrane")
+        plane_params([3.0, 5.0], "membrane")
 
 
 @pytest.mark.parametrize("dim", [3, 2])

@@ -1,4 +1,7 @@
-"""Revolute joint in 3D: coincident points plus a common axis (DESIGN §5).
+"""Revolute joint: coincident points and, in 3D, a common axis (DESIGN §5).
+
+In 2D the revolute joint is the coincidence of two points (`spherical.Spherical`, the planar
+revolute joint); in 3D (`Revolute3D`):
 
 Position (3 equations), as the spherical joint (node to node) or the pin (node to ground):
     r_i + A_i ū_i − (r_j + A_j ū_j) = 0     or     r_i + A_i ū_i − p = 0.
@@ -24,11 +27,16 @@ which is the natural definition once the gradients stretch and shear.
 
 import numpy as np
 
+from ..scene.errors import SceneError
+from ..scene.fields import site_fields
+from ..scene.kinds import VEC3
+from ..scene.spec import OPTIONAL, Field, Variant
 from .base import AffineConstraint, BilinearConstraint, ConstraintStack, orthonormal_complement
+from .joint import JointType
 from .pin import Pin
 from .spherical import Spherical
 
-__all__ = ["Revolute3D"]
+__all__ = ["Revolute3D", "REVOLUTE"]
 
 
 class _GroundAxis(AffineConstraint):
@@ -86,3 +94,32 @@ class Revolute3D(ConstraintStack):
             nodes = (node_i, node_j)
         super().__init__(parts, nodes, 3, dofs_per_node)
         self.axis = axis
+
+
+# ------------------------------------------------------------------ scene joint "revolute"
+
+def _check(c, path, dim, bodies):
+    if dim == 2:
+        for k in ("axis", "axis2"):
+            if c[k] is not None:
+                raise SceneError(f"{path}.{k}", "planar joints turn about z: no axis")
+
+
+def _build(c, sites):
+    (g1, u1, _), (g2, u2, _) = sites.site(c), sites.site(c, "2")
+    dpn = sites.dofs_per_node
+    if sites.dim == 3:
+        return [Revolute3D(g1, g2, axis=c["axis"] or [0.0, 0.0, 1.0], axis_j=c["axis2"],
+                           u_i=u1, u_j=u2, dofs_per_node=dpn)]
+    return [Spherical(g1, g2, 2, u_i=u1, u_j=u2, dofs_per_node=dpn)]
+
+
+REVOLUTE = JointType(Variant(
+    "Revolute joint between two bodies: coincident points (d equations); in 3D also a "
+    "common axis (2 more: axis of body 1 parallel to axis2 of body 2).",
+    fields=site_fields("", "of the first side") + site_fields("2", "of the second side") + (
+        Field("axis", VEC3, "3D only: the joint axis in body 1's frame (default "
+              "[0, 0, 1]).", default=OPTIONAL),
+        Field("axis2", VEC3, "3D only: the joint axis in body 2's frame (default "
+              "`axis`).", default=OPTIONAL))),
+    _build, sites=("", "2"), check=_check)

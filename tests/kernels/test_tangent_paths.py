@@ -5,7 +5,10 @@ matches central differences of `internal_forces`, on deformed beam3d and curved 
 import numpy as np
 import pytest
 
-from ancf_petsc.elements import beam3d, continuum, plate, plate_meshes
+from ancf_petsc.elements import beam3d, plate, plate_meshes
+from ancf_petsc.kernels import elastic3d as continuum
+from ancf_petsc.kernels import elastic3d_tangents
+from ancf_petsc.materials import laws
 from ancf_petsc.materials import mooney_rivlin as mr
 from ancf_petsc.materials import neo_hookean as nh
 from ancf_petsc.materials.hooke import lame
@@ -14,11 +17,11 @@ MU10, MU01 = 0.8e6, 0.2e6                      # Table 1
 PHI = nh.phi_from_mooney_rivlin(MU10, MU01)
 KAPPA = 20.0 * PHI
 PARAMS = {
-    continuum.LAW_HOOKE: np.array(lame(2.0e7, 0.3)),
-    continuum.LAW_NEO_HOOKEAN_PAPER: nh.params(PHI, KAPPA),
-    continuum.LAW_NEO_HOOKEAN_ISOCHORIC: nh.params(PHI, KAPPA),
-    continuum.LAW_MOONEY_RIVLIN_PAPER: mr.params(MU10, MU01, KAPPA),
-    continuum.LAW_MOONEY_RIVLIN_ISOCHORIC: mr.params(MU10, MU01, KAPPA),
+    laws.HOOKE: np.array(lame(2.0e7, 0.3)),
+    laws.code("neo_hookean", "paper"): nh.params(PHI, KAPPA),
+    laws.code("neo_hookean", "isochoric"): nh.params(PHI, KAPPA),
+    laws.code("mooney_rivlin", "paper"): mr.params(MU10, MU01, KAPPA),
+    laws.code("mooney_rivlin", "isochoric"): mr.params(MU10, MU01, KAPPA),
 }
 LAWS = sorted(PARAMS)
 
@@ -111,7 +114,7 @@ def test_fast_path_equals_voigt_reference(case, law):
 def test_closed_form_kernel_equals_voigt_reference(case, law):
     """The generic closed form also covers Hooke (a₁ = λ, a₂ = 2μ): all six basis terms are
     checked against the reference, including the ones Hooke's own kernel uses."""
-    K = tangent(continuum._closed_form_tangents, *case, law)
+    K = tangent(elastic3d_tangents.closed_form_tangents, *case, law)
     Kv = tangent(continuum.internal_tangents_voigt, *case, law)
     assert np.abs(K - Kv).max() < 1e-12 * np.abs(Kv).max()
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..kinds import IDENT, NODE
-from ..spec import OPTIONAL, Field
+from .kinds import IDENT, NODE
+from .spec import OPTIONAL, Field
 
 
 def material_field() -> Field:

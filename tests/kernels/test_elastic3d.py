@@ -1,9 +1,11 @@
-"""Generic continuum kernels on beam3d meshes (DESIGN §3): FD checks, rigid and affine states."""
+"""3D elastic kernels on beam3d meshes (DESIGN §3): FD checks, rigid and affine states."""
 
 import numpy as np
 import pytest
 
-from ancf_petsc.elements import beam3d, continuum
+from ancf_petsc.elements import beam3d
+from ancf_petsc.kernels import elastic3d as continuum
+from ancf_petsc.materials.laws import HOOKE
 from ancf_petsc.materials.hooke import lame
 
 WIDTH, HEIGHT, YOUNG, POISSON = 0.1, 0.08, 2.0e7, 0.3
@@ -37,7 +39,7 @@ def setup(rule=(5, 3, 3), n=3, seed=0, amplitude=1e-2):
 
 def forces(e_nv, cnv, G, wdet):
     out = np.empty((cnv.shape[0], cnv.shape[1], 3))
-    continuum.internal_forces(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS, out)
+    continuum.internal_forces(e_nv, cnv, G, wdet, HOOKE, PARAMS, out)
     return out
 
 
@@ -52,7 +54,7 @@ def test_tangent_matches_central_differences(kernel):
     e_nv, cnv, G, wdet, _ = setup()
     ne, na = cnv.shape
     K = np.full((ne, 3 * na, 3 * na), np.nan)
-    kernel(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS, K)
+    kernel(e_nv, cnv, G, wdet, HOOKE, PARAMS, K)
     h = 1e-6
     Kfd = np.zeros_like(K)
     for a in range(na):
@@ -73,8 +75,8 @@ def test_tangent_paths_agree():
     e_nv, cnv, G, wdet, _ = setup(rule=(5, 3, 1), seed=7, amplitude=5e-2)
     K1 = np.empty((3, 24, 24))
     K2 = np.empty((3, 24, 24))
-    continuum.internal_tangents(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS, K1)
-    continuum.internal_tangents_voigt(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS, K2)
+    continuum.internal_tangents(e_nv, cnv, G, wdet, HOOKE, PARAMS, K1)
+    continuum.internal_tangents_voigt(e_nv, cnv, G, wdet, HOOKE, PARAMS, K2)
     assert np.abs(K1 - K2).max() < 1e-12 * np.abs(K1).max()
 
 
@@ -88,8 +90,8 @@ def test_force_is_energy_gradient():
             ep, em = e_nv.copy(), e_nv.copy()
             ep[k, i] += h
             em[k, i] -= h
-            Qfd[k, i] = (continuum.elastic_energy(ep, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS)
-                         - continuum.elastic_energy(em, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS)) / (2 * h)
+            Qfd[k, i] = (continuum.elastic_energy(ep, cnv, G, wdet, HOOKE, PARAMS)
+                         - continuum.elastic_energy(em, cnv, G, wdet, HOOKE, PARAMS)) / (2 * h)
     assert np.linalg.norm(Q - Qfd) < 1e-6 * np.linalg.norm(Q)
 
 
@@ -103,7 +105,7 @@ def test_rigid_motion_is_strain_and_force_free():
     # round-off scales with the translation (|b| ~ 20 here) times the gradients (~1/l)
     assert np.abs(continuum.strain_at_points(e_nv, cnv, G)).max() < 1e-13
     assert np.abs(forces(e_nv, cnv, G, wdet)).max() < 1e-9 * YOUNG * WIDTH * HEIGHT
-    assert abs(continuum.elastic_energy(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, PARAMS)) < 1e-20
+    assert abs(continuum.elastic_energy(e_nv, cnv, G, wdet, HOOKE, PARAMS)) < 1e-20
 
 
 def test_constant_strain_of_affine_map():
@@ -126,7 +128,7 @@ def test_constant_strain_of_affine_map():
         lam, mu = PARAMS
         psi = 0.5 * lam * np.trace(E) ** 2 + mu * np.sum(E * E)
         U = continuum.elastic_energy(transform(ref, A, np.zeros(3)).reshape(-1, 3), cnv, G, wdet,
-                                     continuum.LAW_HOOKE, PARAMS)
+                                     HOOKE, PARAMS)
         assert np.isclose(U, psi * wdet.sum(), rtol=1e-12)
 
 
@@ -140,7 +142,7 @@ def test_uniaxial_stretch_force():
     stretch = 1.01
     e_nv = transform(nodes, np.diag([stretch, 1.0, 1.0]), np.zeros(3)).reshape(-1, 3)
     out = np.empty((2, 8, 3))
-    continuum.internal_forces(e_nv, cnv, G, wdet, continuum.LAW_HOOKE, params, out)
+    continuum.internal_forces(e_nv, cnv, G, wdet, HOOKE, params, out)
     Q = assemble(cnv, out, e_nv.shape[0])
     eps11 = 0.5 * (stretch**2 - 1.0)
     P11 = stretch * YOUNG * eps11               # first Piola–Kirchhoff, ν = 0
