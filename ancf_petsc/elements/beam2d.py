@@ -11,7 +11,7 @@ y ∈ [−h/2, h/2] (h: in-plane height) with ξ = x/l, η = y/l — the 3D beam
 The out-of-plane width w is a constant thickness: dV0 = w det J0 dx dy, so that forces, mass and
 energy come out per element (not per unit thickness). This module provides the shape functions,
 a straight mesh generator, the per-point reference data (G_a = J0⁻ᵀ∇ₓs_a, w_q·w·det J0) consumed
-by the kernels of `continuum2d.py`, the constant mass matrix M̄ (M = M̄ ⊗ I₂) and the gravity
+by the kernels of `kernels.elastic2d`, the constant mass matrix M̄ (M = M̄ ⊗ I₂) and the gravity
 weights ∫ρ0 s_a dV0 (DESIGN §3). The API mirrors `beam3d`, with (height, width) for (y, thickness).
 """
 

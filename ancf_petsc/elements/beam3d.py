@@ -9,7 +9,7 @@ configuration x ∈ [0, l], y ∈ [−w/2, w/2], z ∈ [−h/2, h/2] with ξ = x
     s5 = 3ξ² − 2ξ³,      s6 = l(−ξ² + ξ³),      s7 = lξη,         s8 = lξζ.
 
 This module provides the shape functions, a straight mesh generator and the per-point reference
-data (G_a = J0⁻ᵀ ∇ₓs_a, w·det J0) consumed by the generic kernels of `continuum.py`, plus the
+data (G_a = J0⁻ᵀ ∇ₓs_a, w·det J0) consumed by the kernels of `kernels.elastic3d`, plus the
 constant mass matrix M̄ (M = M̄ ⊗ I₃) and the gravity weights ∫ρ0 s_a dV0 (DESIGN §3).
 """
 

@@ -22,7 +22,7 @@ def check3(e_nv, conn_nv, G, wdet):
     """(ne, nq, na) of a 3D problem, or ValueError on inconsistent shapes."""
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
     if G.shape[3] != 3 or e_nv.shape[1] != 3:
-        raise ValueError("continuum kernels are 3D: G[..., 3] and e_nv[:, 3] expected")
+        raise ValueError("elastic kernels are 3D: G[..., 3] and e_nv[:, 3] expected")
     if conn_nv.shape[0] != ne or conn_nv.shape[1] != na:
         raise ValueError("conn_nv must be (ne, na) matching G (ne, nq, na, 3)")
     if wdet.shape[0] != ne or wdet.shape[1] != nq:
@@ -83,7 +83,7 @@ def check2(e_nv, conn_nv, G, wdet):
     """(ne, nq, na) of a planar problem, or ValueError on inconsistent shapes."""
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
     if G.shape[3] != 2 or e_nv.shape[1] != 2:
-        raise ValueError("continuum2d kernels are planar: G[..., 2] and e_nv[:, 2] expected")
+        raise ValueError("elastic2d kernels are planar: G[..., 2] and e_nv[:, 2] expected")
     if conn_nv.shape[0] != ne or conn_nv.shape[1] != na:
         raise ValueError("conn_nv must be (ne, na) matching G (ne, nq, na, 2)")
     if wdet.shape[0] != ne or wdet.shape[1] != nq:
