@@ -62,12 +62,12 @@ def cross_section_fractions(model, shapes: np.ndarray, x_full: np.ndarray) -> np
     kern = ELASTIC[dm.vdim]
     h = 1e-7
     for b in model.bodies:
-        if b.geometry.get("rigid"):                   # no strain in a rigid body
+        if b.rigid:                                   # no strain in a rigid body
             continue
-        mesh = b.geometry["mesh"]
+        mesh = b.mesh
         sl = slice(0, len(b.conn))
         e0_el = b.element.element_vectors(b.nodes_e0, b.conn)
-        G, wdet = b.element.reference_data(e0_el, *mesh.args(sl), rule=mesh.rule)
+        G, wdet = b.element.reference_data(e0_el, rule=mesh.rule, **mesh.geometry(sl))
         conn_nv = b.element.node_vector_connectivity(b.conn)
         cs = list(CROSS_SECTION[b.element.NAME])
         lo = b.node_offset * dm.dofs_per_node

@@ -27,11 +27,13 @@ class Body:
 
     name: str
     element: object                 # element family module (e.g. elements.beam3d)
-    material: dict
+    material: dict | None           # the validated material (None for a rigid body)
     nodes_e0: np.ndarray            # (n_nodes, vectors_per_node, vdim)
     conn: np.ndarray                # (n_el, nodes_per_element), body-local node ids
     node_offset: int = 0            # global id of the body's first node
-    geometry: dict = field(default_factory=dict)
+    mesh: object = None             # scene.meshing.Mesh: geometry keywords, rule, extras
+    table: dict = field(default_factory=dict)   # the validated [bodies.<name>] table
+    rigid: bool = False             # a rigid body (one reference node)
 
     @property
     def n_nodes(self) -> int:

@@ -184,34 +184,34 @@ def probe_table(probes, nodes: np.ndarray, e: np.ndarray, e_ref: np.ndarray) -> 
 
 
 # ------------------------------------------------------------------ element points
-def _straight_point(family: str, xi, args: tuple) -> tuple:
+def _straight_point(family: str, xi, geom: dict) -> tuple:
     """Arguments of ``shape_gradients`` at isoparametric ξ of one element (module docstring);
-    ``args`` = the element's geometry arguments (scene.meshing.Mesh.args)."""
+    ``geom`` = the element's geometry keywords (scene.meshing.Mesh.geometry)."""
     xi = np.asarray(xi, dtype=float)
     if family == "beam3d":
-        l, width, height = float(np.ravel(args[0])[0]), args[1], args[2]
+        l, width, height = float(np.ravel(geom["lengths"])[0]), geom["width"], geom["height"]
         return (0.5 * (1 + xi[0]) * l, 0.5 * xi[1] * width, 0.5 * xi[2] * height, l)
     if family == "beam2d":
-        l, height = float(np.ravel(args[0])[0]), args[1]
+        l, height = float(np.ravel(geom["lengths"])[0]), geom["height"]
         return (0.5 * (1 + xi[0]) * l, 0.5 * xi[1] * height, l)
     if family == "plate":
-        (a, b), t = np.asarray(args[0]).reshape(-1, 2)[0], float(np.ravel(args[1])[0])
+        (a, b) = np.asarray(geom["sizes"]).reshape(-1, 2)[0]
+        t = float(np.ravel(geom["thickness"])[0])
         return (0.5 * (1 + xi[0]) * a, 0.5 * (1 + xi[1]) * b, 0.5 * xi[2] * t, a, b)
     raise ValueError(f"element points are not defined on {family!r} bodies")
 
 
 def element_point(body, element: int, xi) -> ElementPoint:
     """The :class:`ElementPoint` of body-local ``element`` at ξ (a :class:`~ancf_petsc.model.
-    Body` with its scene mesh in ``body.geometry['mesh']``)."""
+    Body` with its scene mesh in ``body.mesh``)."""
     family = body.element
     if not 0 <= element < len(body.conn):
         raise ValueError(f"element index {element} out of range (the body has "
                          f"{len(body.conn)} elements)")
     if len(xi) != family.DIM or np.any(np.abs(np.asarray(xi, float)) > 1.0):
         raise ValueError(f"xi must have {family.DIM} coordinates in [-1, 1] (got {list(xi)})")
-    mesh = body.geometry["mesh"]
-    grads = family.shape_gradients(*_straight_point(family.NAME, xi,
-                                                    mesh.args(slice(element, element + 1))))
+    geom = body.mesh.geometry(slice(element, element + 1))
+    grads = family.shape_gradients(*_straight_point(family.NAME, xi, geom))
     E0 = family.element_vectors(body.nodes_e0, body.conn[element:element + 1])[0]
     J0 = E0.T @ grads
     return ElementPoint(int(element), tuple(float(v) for v in xi), grads,

@@ -137,7 +137,8 @@ def beam3d_problem(n_elements, rule, seed=0):
     """Straight 1 m beam, 0.1 × 0.1 section, perturbed by 10⁻³ · element length."""
     nodes, conn = beam3d.straight_mesh(1.0, n_elements)
     e0_el = beam3d.element_vectors(nodes, conn)
-    G, wdet = beam3d.reference_data(e0_el, beam3d.element_lengths(nodes, conn), 0.1, 0.1, rule)
+    G, wdet = beam3d.reference_data(e0_el, beam3d.element_lengths(nodes, conn),
+                                    width=0.1, height=0.1, rule=rule)
     amp = 1e-3 * min(1.0 / n_elements, 0.1)
     return perturbed(nodes, 3, amp, seed), beam3d.node_vector_connectivity(conn), G, wdet
 
@@ -146,7 +147,8 @@ def beam2d_problem(n_elements, rule, seed=0):
     """Straight 1 m beam, height 0.1, width 0.1, perturbed by 10⁻³ · element length."""
     nodes, conn = beam2d.straight_mesh(1.0, n_elements)
     e0_el = beam2d.element_vectors(nodes, conn)
-    G, wdet = beam2d.reference_data(e0_el, beam2d.element_lengths(nodes, conn), 0.1, 0.1, rule)
+    G, wdet = beam2d.reference_data(e0_el, beam2d.element_lengths(nodes, conn),
+                                    width=0.1, height=0.1, rule=rule)
     amp = 1e-3 * min(1.0 / n_elements, 0.1)
     return perturbed(nodes, 2, amp, seed), beam2d.node_vector_connectivity(conn), G, wdet
 

@@ -11,6 +11,6 @@ export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl_vader_single_copy_mechan
 export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 
 echo "== serial =="
-"$VPY" -m pytest -q "$@"
+"$VPY" -m pytest -q --durations=25 "$@"
 echo "== mpirun -n 2 =="
-mpirun -n 2 "$VPY" scripts/mpi_pytest.py -q "$@"
+mpirun -n 2 "$VPY" scripts/mpi_pytest.py -q --durations=25 "$@"

@@ -12,7 +12,8 @@ The out-of-plane width w is a constant thickness: dV0 = w det J0 dx dy, so that 
 energy come out per element (not per unit thickness). This module provides the shape functions,
 a straight mesh generator, the per-point reference data (G_a = J0⁻ᵀ∇ₓs_a, w_q·w·det J0) consumed
 by the kernels of `kernels.elastic2d`, the constant mass matrix M̄ (M = M̄ ⊗ I₂) and the gravity
-weights ∫ρ0 s_a dV0 (DESIGN §3). The API mirrors `beam3d`, with (height, width) for (y, thickness).
+weights ∫ρ0 s_a dV0 (DESIGN §3). The API mirrors `beam3d`, with the section sizes as keywords:
+width (the thickness, along z) and height (in the plane, along y).
 """
 
 import numpy as np
@@ -103,7 +104,7 @@ def node_vector_connectivity(conn):
     return _node_vector_connectivity(conn, VECTORS_PER_NODE)
 
 
-def _points(lengths, height, width, rule):
+def _points(lengths, width, height, rule):
     """Straight-configuration Gauss points x (ne, nq), y (nq,) and weights·width (ne, nq)."""
     pts, w = box_rule(rule, (0.0, -0.5 * height), (1.0, 0.5 * height))
     lengths = np.asarray(lengths, dtype=np.float64).reshape(-1, 1)
@@ -119,7 +120,7 @@ def _reference_jacobian(e0_el, grads):
     return J0, det
 
 
-def reference_data(e0_el, lengths, height, width, rule=(5, 3)):
+def reference_data(e0_el, lengths, *, width, height, rule=(5, 3)):
     """Per-point reference data of DESIGN §3 -> (G (ne, nq, 6, 2), wdet (ne, nq)).
 
     G[e, q, a] = J0⁻ᵀ ∇ₓs_a and wdet[e, q] = w_q (incl. the box mapping) · width · det J0, so that
@@ -127,34 +128,34 @@ def reference_data(e0_el, lengths, height, width, rule=(5, 3)):
     rule: Gauss points per direction (x, y); nq = nx·ny.
     """
     e0_el = np.asarray(e0_el, dtype=np.float64)
-    x, y, w = _points(lengths, height, width, rule)
+    x, y, w = _points(lengths, width, height, rule)
     grads = shape_gradients(x, y[None, :], np.asarray(lengths).reshape(-1, 1))
     J0, det = _reference_jacobian(e0_el, grads)
     G = np.einsum("eqjk,eqaj->eqak", np.linalg.inv(J0), grads)
     return np.ascontiguousarray(G), np.ascontiguousarray(w * det)
 
 
-def _density_weights(e0_el, lengths, height, width, rho):
+def _density_weights(e0_el, lengths, width, height, rho):
     """Shape values s (ne, nq, 6) and ρ0 w det J0 (ne, nq) at the exact mass rule."""
     e0_el = np.asarray(e0_el, dtype=np.float64)
     l = np.asarray(lengths, dtype=np.float64).reshape(-1, 1)
-    x, y, w = _points(lengths, height, width, MASS_RULE)
+    x, y, w = _points(lengths, width, height, MASS_RULE)
     s = shape_functions(x, y[None, :], l)
     _, det = _reference_jacobian(e0_el, shape_gradients(x, y[None, :], l))
     rho = np.asarray(rho, dtype=np.float64).reshape(-1, 1)
     return s, rho * w * det
 
 
-def mass_bar(e0_el, lengths, height, width, rho):
+def mass_bar(e0_el, lengths, *, width, height, rho):
     """Scalar element mass matrices M̄_ab = ∫ρ0 s_a s_b dV0 (ne, 6, 6), exact; M = M̄ ⊗ I₂.
 
     dV0 = width · det J0 dx dy; rho: scalar or per-element (ne,) reference density.
     """
-    s, rw = _density_weights(e0_el, lengths, height, width, rho)
+    s, rw = _density_weights(e0_el, lengths, width, height, rho)
     return np.ascontiguousarray(np.einsum("eq,eqa,eqb->eab", rw, s, s))
 
 
-def volume_weights(e0_el, lengths, height, width, rho):
+def volume_weights(e0_el, lengths, *, width, height, rho):
     """∫ρ0 s_a dV0 (ne, 6), exact: the gravity force on node vector a is g times this (§3)."""
-    s, rw = _density_weights(e0_el, lengths, height, width, rho)
+    s, rw = _density_weights(e0_el, lengths, width, height, rho)
     return np.ascontiguousarray(np.einsum("eq,eqa->ea", rw, s))

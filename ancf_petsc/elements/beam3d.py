@@ -123,7 +123,7 @@ def _reference_jacobian(e0_el, grads):
     return J0, det
 
 
-def reference_data(e0_el, lengths, width, height, rule=(5, 3, 3)):
+def reference_data(e0_el, lengths, *, width, height, rule=(5, 3, 3)):
     """Per-point reference data of DESIGN §3 -> (G (ne, nq, 8, 3), wdet (ne, nq)).
 
     G[e, q, a] = J0⁻ᵀ ∇ₓs_a and wdet[e, q] = w_q (incl. the box mapping) · det J0, so that
@@ -149,7 +149,7 @@ def _density_weights(e0_el, lengths, width, height, rho):
     return s, rho * w * det
 
 
-def mass_bar(e0_el, lengths, width, height, rho):
+def mass_bar(e0_el, lengths, *, width, height, rho):
     """Scalar element mass matrices M̄_ab = ∫ρ0 s_a s_b dV0 (ne, 8, 8), exact; M = M̄ ⊗ I₃.
 
     rho: scalar or per-element (ne,) reference density.
@@ -158,7 +158,7 @@ def mass_bar(e0_el, lengths, width, height, rho):
     return np.ascontiguousarray(np.einsum("eq,eqa,eqb->eab", rw, s, s))
 
 
-def volume_weights(e0_el, lengths, width, height, rho):
+def volume_weights(e0_el, lengths, *, width, height, rho):
     """∫ρ0 s_a dV0 (ne, 8), exact: the gravity force on node vector a is g times this (§3)."""
     s, rw = _density_weights(e0_el, lengths, width, height, rho)
     return np.ascontiguousarray(np.einsum("eq,eqa->ea", rw, s))

@@ -27,9 +27,8 @@ def make_bodies(data: dict) -> list[Body]:
     for name, b in data["bodies"].items():
         mesh = make_mesh(b)
         material = data["materials"][b["material"]] if b["element"] != "rigid" else None
-        bodies.append(Body(name, mesh.element, material, mesh.nodes_e0,
-                           mesh.conn, offset, {"mesh": mesh, "table": b,
-                                               "rigid": b["element"] == "rigid"}))
+        bodies.append(Body(name, mesh.element, material, mesh.nodes_e0, mesh.conn, offset,
+                           mesh=mesh, table=b, rigid=b["element"] == "rigid"))
         offset += mesh.nodes_e0.shape[0]
     return bodies
 
@@ -39,8 +38,8 @@ def build_model(scene, comm) -> Model:
     data = scene.data
     bodies = make_bodies(data)
     by_name = {b.name: b for b in bodies}
-    flex = [b for b in bodies if not b.geometry["rigid"]]
-    rigid = [b for b in bodies if b.geometry["rigid"]]
+    flex = [b for b in bodies if not b.rigid]
+    rigid = [b for b in bodies if b.rigid]
     vdim = body_dim(data["bodies"][bodies[0].name])
     vpn = vdim + 1                       # every node (ANCF or reference node): r and d gradients
     dpn = vpn * vdim
@@ -63,7 +62,7 @@ def build_model(scene, comm) -> Model:
 
     terms, mbar, weights = [], {}, {}
     for b in rigid:                      # reference-node mass and gravity weights (owner rank)
-        t = b.geometry["table"]
+        t = b.table
         here = len(dofmap.blocks[b.name])
         com = t["center_of_mass"]
         mbar[b.name] = np.repeat(reference_node.mass_bar(t["mass"], com, t["inertia"], vdim)[None],
@@ -72,11 +71,11 @@ def build_model(scene, comm) -> Model:
             weights[b.name] = reference_node.gravity_weights(t["mass"], com, vdim)[None]
     for k, b in enumerate(flex):
         sl = dofmap.partition.el_slices[k]
-        mesh = b.geometry["mesh"]
+        mesh = b.mesh
         e0_el = b.element.element_vectors(b.nodes_e0, b.conn[sl])
-        args = mesh.args(sl)
-        G, wdet = b.element.reference_data(e0_el, *args, rule=mesh.rule)
-        plane = b.geometry["table"].get("plane")            # planar elements only
+        geom = mesh.geometry(sl)
+        G, wdet = b.element.reference_data(e0_el, rule=mesh.rule, **geom)
+        plane = b.table.get("plane")            # planar elements only
         law, params = kernel_law(b.material, plane)
         terms.append(InternalForces(f"internal:{b.name}:{b.material['law']}", dofmap.blocks[b.name],
                                     G, wdet, law, params, vdim, ELASTIC[vdim]))
@@ -86,11 +85,11 @@ def build_model(scene, comm) -> Model:
                                        dofmap.blocks[b.name], G, wdet, *damping, vdim,
                                        VISCOUS[vdim]))
         rho = b.material["density"]
-        mbar[b.name] = b.element.mass_bar(e0_el, *args, rho)
+        mbar[b.name] = b.element.mass_bar(e0_el, rho=rho, **geom)
         if "gravity" in data:
-            weights[b.name] = b.element.volume_weights(e0_el, *args, rho)
+            weights[b.name] = b.element.volume_weights(e0_el, rho=rho, **geom)
     for pm in data.get("point_masses", []):
-        if by_name[pm["body"]].geometry["rigid"]:          # on the reference node's M̄[0, 0]
+        if by_name[pm["body"]].rigid:          # on the reference node's M̄[0, 0]
             if len(dofmap.blocks[pm["body"]]):
                 mbar[pm["body"]][0, 0, 0] += pm["mass"]
                 if "gravity" in data:
@@ -109,7 +108,7 @@ def build_model(scene, comm) -> Model:
                                         NODE_VECTORS.index(ld["vector"])))
         elif ld["type"] == "pressure":
             b = by_name[ld["body"]]
-            extra = b.geometry["mesh"].extra
+            extra = b.mesh.extra
             terms.append(FollowerPressure(f"pressure:{i}", dofmap.blocks[b.name],
                                           extra["sizes"], extra["thickness"], ld["face"],
                                           ld["p"], ld["ramp"], ld["t0"]))
@@ -160,7 +159,7 @@ class JointSites:
 
     def node(self, c):
         b = self.by_name[c["body"]]
-        if b.geometry["rigid"]:
+        if b.rigid:
             return b.node_offset
         return b.global_node(resolve_node(self.tables[c["body"]], c["node"]))
 
@@ -171,7 +170,7 @@ class JointSites:
     def site(self, c, suffix=""):
         name = c["body" + suffix]
         b, t, d = self.by_name[name], self.tables[name], self.dim
-        if b.geometry["rigid"]:
+        if b.rigid:
             g = b.node_offset
             p = c.get("point" + suffix) or "origin"
             u = None if p == "origin" else np.asarray(t["points"][p], float)
@@ -190,7 +189,7 @@ def build_constraints(data, bodies, by_name, e_ref, fixed, vdim, dpn) -> list:
     (clamps are eliminated, not constraint equations)."""
     out = []
     for b in bodies:
-        if b.geometry["rigid"]:
+        if b.rigid:
             g = b.node_offset
             if not fixed[g * dpn + vdim:(g + 1) * dpn].all():
                 out.append(Orthonormality(g, vdim, dofs_per_node=dpn))

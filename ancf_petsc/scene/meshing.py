@@ -1,5 +1,6 @@
 """Body tables → meshes: reference nodal coordinates, connectivity and the geometric
-arguments each element family's ``reference_data``/``mass_bar``/``volume_weights`` take."""
+keyword arguments each element family's ``reference_data``/``mass_bar``/``volume_weights``
+take (beams: lengths, width, height; plates: sizes, thickness)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ class Mesh:
     element: object
     nodes_e0: np.ndarray
     conn: np.ndarray
-    args: Callable[[slice], tuple]          # element-geometry arguments for an element slice
+    geometry: Callable[[slice], dict]       # element-geometry keywords of an element slice
     rule: tuple
     extra: dict | None = None               # e.g. plate sizes/thickness for face loads
 
@@ -26,14 +27,16 @@ class Mesh:
 def _beam3d(b: dict) -> Mesh:
     nodes, conn = beam3d.straight_mesh(b["length"], b["elements"], origin=tuple(b["origin"]))
     lengths = beam3d.element_lengths(nodes, conn)
-    return Mesh(beam3d, nodes, conn, lambda sl: (lengths[sl], b["width"], b["height"]),
+    return Mesh(beam3d, nodes, conn, lambda sl: {"lengths": lengths[sl], "width": b["width"],
+                                                 "height": b["height"]},
                 tuple(b["quadrature"]))
 
 
 def _beam2d(b: dict) -> Mesh:
     nodes, conn = beam2d.straight_mesh(b["length"], b["elements"], origin=tuple(b["origin"]))
     lengths = beam2d.element_lengths(nodes, conn)
-    return Mesh(beam2d, nodes, conn, lambda sl: (lengths[sl], b["height"], b["width"]),
+    return Mesh(beam2d, nodes, conn, lambda sl: {"lengths": lengths[sl], "width": b["width"],
+                                                 "height": b["height"]},
                 tuple(b["quadrature"]))
 
 
@@ -47,7 +50,8 @@ def _plate(b: dict) -> Mesh:
     else:
         nodes, conn, sizes, t = plate_meshes.tire(b["section_width"], b["outer_diameter"],
                                                   b["rim_diameter"], n1, n2, t, b["bead_width"])
-    return Mesh(plate, nodes, conn, lambda sl: (sizes[sl], t), tuple(b["quadrature"]),
+    return Mesh(plate, nodes, conn, lambda sl: {"sizes": sizes[sl], "thickness": t},
+                tuple(b["quadrature"]),
                 {"sizes": sizes, "thickness": t})
 
 
@@ -76,7 +80,7 @@ def _rigid(b: dict) -> Mesh:
     d = len(b["position"])
     R = rigid_rotation(b)
     e0 = np.vstack([np.asarray(b["position"], float)[None, :], R.T])[None]   # (1, d+1, d)
-    return Mesh(RigidElement(d), e0, np.zeros((1, 1), dtype=np.int64), lambda sl: (), (),
+    return Mesh(RigidElement(d), e0, np.zeros((1, 1), dtype=np.int64), lambda sl: {}, (),
                 {"rotation": R})
 
 

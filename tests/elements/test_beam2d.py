@@ -40,7 +40,7 @@ def setup(rule=(5, 3), n=3, seed=0, amplitude=1e-2):
     """Rotated 3-element mesh with a random perturbation -> (e_nv, conn_nv, G, wdet)."""
     rng = np.random.default_rng(seed)
     nodes, conn, e0_el, lengths = mesh(n, 0.9)
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, rule)
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=rule)
     cur = transform(nodes, rotation(rng.uniform(0, 2 * np.pi)), rng.standard_normal(2))
     e_nv = cur.reshape(-1, 2) + amplitude * rng.standard_normal((cur.size // 2, 2))
     return e_nv, beam2d.node_vector_connectivity(conn), G, wdet
@@ -101,7 +101,7 @@ def test_affine_field_reproduced():
     x, y = rng.uniform(0, lengths[0], 20), rng.uniform(-0.03, 0.03, 20)
     X = np.stack([x, y], 1) + nodes[conn[0, 0], 0]
     assert np.allclose(beam2d.shape_functions(x, y, lengths[0]) @ e_el[0], X @ A.T + b, atol=1e-13)
-    G, _ = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, rule=(3, 2))
+    G, _ = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=(3, 2))
     assert np.allclose(np.einsum("eai,eqaj->eqij", e_el, G), A, atol=1e-13)
 
 
@@ -122,7 +122,7 @@ def test_straight_mesh_layout():
 @pytest.mark.parametrize("rule", [(3, 2), (5, 3), (2, 1)])
 def test_rule_is_honoured(rule):
     nodes, conn, e0_el, lengths = mesh()
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, rule=rule)
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=rule)
     nq = rule[0] * rule[1]
     assert G.shape == (3, nq, 6, 2) and wdet.shape == (3, nq)
     assert G.flags.c_contiguous and wdet.flags.c_contiguous and G.dtype == np.float64
@@ -134,7 +134,7 @@ def test_inverted_reference_rejected():
     e0_el = e0_el.copy()
     e0_el[:, [2, 5], 1] *= -1.0        # flip r_y
     with pytest.raises(ValueError):
-        beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH)
+        beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT)
 
 
 # ------------------------------------------------------------------ kernels
@@ -189,7 +189,7 @@ def test_force_is_energy_gradient(plane):
 @pytest.mark.parametrize("plane", PLANES)
 def test_rigid_motion_is_strain_and_force_free(plane):
     nodes, conn, e0_el, lengths = mesh(4, 0.9)
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH)
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT)
     cnv = beam2d.node_vector_connectivity(conn)
     e_nv = transform(nodes, rotation(2.1), np.array([7.0, -12.0])).reshape(-1, 2)
     assert np.abs(c2.strain_at_points(e_nv, cnv, G)).max() < 1e-13
@@ -210,7 +210,8 @@ def test_constant_strain_of_affine_map(plane):
     lam = 2 * lam * mu / (lam + 2 * mu) if plane == "stress" else lam
     psi = 0.5 * lam * np.trace(E) ** 2 + mu * np.sum(E * E)
     for ref in (nodes, transform(nodes, B, np.zeros(2))):
-        G, wdet = beam2d.reference_data(beam2d.element_vectors(ref, conn), lengths, HEIGHT, WIDTH,
+        G, wdet = beam2d.reference_data(beam2d.element_vectors(ref, conn), lengths,
+                                        width=WIDTH, height=HEIGHT,
                                         rule=(4, 2))
         eps = c2.strain_at_points(transform(ref, A, rng.standard_normal(2)).reshape(-1, 2), cnv, G)
         assert eps.shape == (3, 8, 3)
@@ -225,7 +226,7 @@ def test_uniaxial_stress(plane):
     """Stretch (λ1, λ2) with S22 = 0: end forces ±λ1 S11 h w, S11 = E ε11 (plane stress) or
     E/(1 − ν²) ε11 (plane strain); the interior node is balanced."""
     nodes, conn, e0_el, lengths = mesh(2, 1.0, (0.0, 0.0))
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, (3, 2))
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=(3, 2))
     cnv = beam2d.node_vector_connectivity(conn)
     stretch, eps11 = 1.01, 0.5 * (1.01**2 - 1.0)
     lam, mu = hooke.lame(YOUNG, POISSON)
@@ -253,7 +254,7 @@ def test_unknown_law_rejected():
 
 def test_mass_rigid_translation_and_spd():
     nodes, conn, e0_el, lengths = mesh(n=4, length=2.0)
-    Mbar = beam2d.mass_bar(e0_el, lengths, HEIGHT, WIDTH, RHO)
+    Mbar = beam2d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
     assert Mbar.shape == (4, 6, 6)
     assert np.allclose(Mbar, Mbar.transpose(0, 2, 1), rtol=0, atol=1e-15 * np.abs(Mbar).max())
     total = RHO * HEIGHT * WIDTH * 2.0
@@ -274,15 +275,15 @@ def test_mass_rigid_translation_and_spd():
 def test_mass_is_exact_and_volume_weights(monkeypatch):
     rng = np.random.default_rng(5)
     nodes, conn, e0_el, lengths = mesh()
-    vw0 = beam2d.volume_weights(e0_el, lengths, HEIGHT, WIDTH, RHO)
+    vw0 = beam2d.volume_weights(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
     l, m = lengths[0], RHO * HEIGHT * WIDTH * lengths[0]
     assert np.allclose(vw0[0], [m / 2, m * l / 12, 0, m / 2, -m * l / 12, 0], atol=1e-12 * m)
     e0_el = e0_el + 0.05 * rng.standard_normal(e0_el.shape)        # curved reference
-    M = beam2d.mass_bar(e0_el, lengths, HEIGHT, WIDTH, RHO)
-    vw = beam2d.volume_weights(e0_el, lengths, HEIGHT, WIDTH, RHO)
+    M = beam2d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
+    vw = beam2d.volume_weights(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
     assert np.allclose(vw, M[:, 0] + M[:, 3], rtol=1e-13)          # s1 + s4 = 1
     monkeypatch.setattr(beam2d, "MASS_RULE", (10, 6))
-    assert np.allclose(beam2d.mass_bar(e0_el, lengths, HEIGHT, WIDTH, RHO), M,
+    assert np.allclose(beam2d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO), M,
                        rtol=1e-12, atol=1e-14 * np.abs(M).max())
 
 
@@ -291,7 +292,7 @@ def test_mass_is_exact_and_volume_weights(monkeypatch):
 def cantilever_tip(n, poisson, plane, length=1.0, h=0.01, w=0.01, young=2.0e11, load=0.05):
     """Static tip deflection over PL³/(3EI): dense Newton, node 0 clamped (its 6 dof removed)."""
     nodes, conn, e0_el, lengths = mesh(n, length, (0.0, 0.0))
-    G, wdet = beam2d.reference_data(e0_el, lengths, h, w, (5, 3))
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=w, height=h, rule=(5, 3))
     cnv = beam2d.node_vector_connectivity(conn)
     params = hooke_params(plane, young, poisson)
     dofs = (2 * cnv[:, :, None] + np.arange(2)).reshape(n, 12)

@@ -48,7 +48,7 @@ def deformed_mesh(rule=(5, 3), n=3, seed=0, amplitude=1e-2):
     """Rotated 3-element mesh with a random perturbation -> (e_nv, conn_nv, G, wdet)."""
     rng = np.random.default_rng(seed)
     nodes, conn, e0_el, lengths = mesh(n, 0.9)
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, rule)
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=rule)
     cur = transform(nodes, rotation(rng.uniform(0, 2 * np.pi)), rng.standard_normal(2))
     e_nv = cur.reshape(-1, 2) + amplitude * rng.standard_normal((cur.size // 2, 2))
     return e_nv, beam2d.node_vector_connectivity(conn), G, wdet
@@ -119,7 +119,7 @@ def test_isochoric_small_strain_tangent_is_plane_strain_hooke(law):
     c2.material_tangent(laws.HOOKE, hooke, (1.0, 0.0, 0.0, 1.0), Dh)
     assert np.allclose(D, Dh, rtol=1e-13)
     nodes, conn, e0_el, lengths = mesh(3, 0.9)
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, (5, 3))
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=(5, 3))
     cnv = beam2d.node_vector_connectivity(conn)
     e_nv = nodes.reshape(-1, 2)
     K1, K2 = np.empty((3, 12, 12)), np.empty((3, 12, 12))
@@ -174,7 +174,7 @@ def test_force_is_energy_gradient(law):
 def test_isochoric_reference_and_rigid_motion_are_force_free(law):
     params = LAWS[law][0]
     nodes, conn, e0_el, lengths = mesh(4, 0.9)
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH)
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT)
     cnv = beam2d.node_vector_connectivity(conn)
     for cur in (nodes, transform(nodes, rotation(2.1), np.array([7.0, -12.0]))):
         e_nv = cur.reshape(-1, 2)
@@ -191,7 +191,7 @@ def test_paper_force_rotates_with_the_body(law):
                        rtol=1e-14, atol=1e-14 * s0)
     rng = np.random.default_rng(3)
     nodes, conn, e0_el, lengths = mesh(3, 0.9)
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH)
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT)
     cnv = beam2d.node_vector_connectivity(conn)
     cur = nodes + 3e-2 * rng.standard_normal(nodes.shape)
     R = rotation(1.3)
@@ -219,7 +219,7 @@ def test_plane_strain_uniaxial_stretch(law, stretch):
     S = s3(lt)
     assert abs(S[3]) == 0.0 and abs(S[1]) < 1e-8 * PHI
     nodes, conn, e0_el, lengths = mesh(2, 1.0, (0.0, 0.0))
-    G, wdet = beam2d.reference_data(e0_el, lengths, HEIGHT, WIDTH, (3, 2))
+    G, wdet = beam2d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=(3, 2))
     cnv = beam2d.node_vector_connectivity(conn)
     e_nv = transform(nodes, np.diag([stretch, lt]), np.zeros(2)).reshape(-1, 2)
     Q = assemble(cnv, forces(e_nv, cnv, G, wdet, law), e_nv.shape[0])

@@ -78,7 +78,7 @@ def test_affine_field_reproduced():
     s = beam3d.shape_functions(x, y, z, lengths[0])
     X = np.stack([x, y, z], 1) + nodes[conn[0, 0], 0]
     assert np.allclose(s @ e_el[0], X @ A.T + b, atol=1e-13)
-    G, _ = beam3d.reference_data(e0_el, lengths, WIDTH, HEIGHT, rule=(3, 2, 2))
+    G, _ = beam3d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=(3, 2, 2))
     J = np.einsum("eai,eqaj->eqij", e_el, G)
     assert np.allclose(J, A, atol=1e-13)
 
@@ -100,7 +100,7 @@ def test_straight_mesh_layout():
 @pytest.mark.parametrize("rule", [(3, 2, 2), (5, 3, 1), (5, 3, 3), (2, 1, 4)])
 def test_rule_is_honoured(rule):
     nodes, conn, e0_el, lengths = mesh()
-    G, wdet = beam3d.reference_data(e0_el, lengths, WIDTH, HEIGHT, rule=rule)
+    G, wdet = beam3d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT, rule=rule)
     nq = rule[0] * rule[1] * rule[2]
     assert G.shape == (3, nq, 8, 3) and wdet.shape == (3, nq)
     assert G.flags.c_contiguous and wdet.flags.c_contiguous and G.dtype == np.float64
@@ -116,8 +116,10 @@ def test_reference_data_of_curved_reference():
     ref = nodes.copy()
     ref[:, 0] = nodes[:, 0] @ B.T
     ref[:, 1:] = nodes[:, 1:] @ B.T
-    G, wdet = beam3d.reference_data(beam3d.element_vectors(ref, conn), lengths, WIDTH, HEIGHT)
-    G_straight, _ = beam3d.reference_data(beam3d.element_vectors(nodes, conn), lengths, WIDTH, HEIGHT)
+    G, wdet = beam3d.reference_data(beam3d.element_vectors(ref, conn), lengths,
+                                    width=WIDTH, height=HEIGHT)
+    G_straight, _ = beam3d.reference_data(beam3d.element_vectors(nodes, conn), lengths,
+                                          width=WIDTH, height=HEIGHT)
     assert np.allclose(wdet.sum(axis=1), lengths * WIDTH * HEIGHT * np.linalg.det(B))
     assert np.allclose(G, G_straight @ np.linalg.inv(B), atol=1e-12)
 
@@ -126,7 +128,7 @@ def test_reference_data_of_curved_reference():
 
 def test_mass_rigid_translation_and_spd():
     nodes, conn, e0_el, lengths = mesh(n=4, length=2.0)
-    Mbar = beam3d.mass_bar(e0_el, lengths, WIDTH, HEIGHT, RHO)
+    Mbar = beam3d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
     assert Mbar.shape == (4, 8, 8)
     assert np.allclose(Mbar, Mbar.transpose(0, 2, 1), rtol=0, atol=1e-15 * np.abs(Mbar).max())
     total = RHO * WIDTH * HEIGHT * 2.0
@@ -147,19 +149,20 @@ def test_mass_is_exact(monkeypatch):
     rng = np.random.default_rng(5)
     nodes, conn, e0_el, lengths = mesh()
     e0_el = e0_el + 0.05 * rng.standard_normal(e0_el.shape)
-    M = beam3d.mass_bar(e0_el, lengths, WIDTH, HEIGHT, RHO)
-    vw = beam3d.volume_weights(e0_el, lengths, WIDTH, HEIGHT, RHO)
+    M = beam3d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
+    vw = beam3d.volume_weights(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
     monkeypatch.setattr(beam3d, "MASS_RULE", (10, 6, 6))
-    assert np.allclose(beam3d.mass_bar(e0_el, lengths, WIDTH, HEIGHT, RHO), M,
+    assert np.allclose(beam3d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO), M,
                        rtol=1e-12, atol=1e-14 * np.abs(M).max())
-    assert np.allclose(beam3d.volume_weights(e0_el, lengths, WIDTH, HEIGHT, RHO), vw,
+    assert np.allclose(beam3d.volume_weights(e0_el, lengths,
+                                             width=WIDTH, height=HEIGHT, rho=RHO), vw,
                        rtol=1e-12, atol=1e-14 * np.abs(vw).max())
 
 
 def test_volume_weights():
     nodes, conn, e0_el, lengths = mesh(n=3, length=1.5)
-    vw = beam3d.volume_weights(e0_el, lengths, WIDTH, HEIGHT, RHO)
-    Mbar = beam3d.mass_bar(e0_el, lengths, WIDTH, HEIGHT, RHO)
+    vw = beam3d.volume_weights(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
+    Mbar = beam3d.mass_bar(e0_el, lengths, width=WIDTH, height=HEIGHT, rho=RHO)
     assert vw.shape == (3, 8)
     # s1 + s5 = 1: the rigid-translation row of M̄ equals ∫ρ s_a dV
     assert np.allclose(vw, Mbar[:, 0] + Mbar[:, 4], rtol=1e-13)
@@ -178,4 +181,4 @@ def test_inverted_reference_rejected():
     e0_el = e0_el.copy()
     e0_el[:, [3, 7], 2] *= -1.0        # flip r_z
     with pytest.raises(ValueError):
-        beam3d.reference_data(e0_el, lengths, WIDTH, HEIGHT)
+        beam3d.reference_data(e0_el, lengths, width=WIDTH, height=HEIGHT)

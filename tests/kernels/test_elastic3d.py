@@ -31,7 +31,8 @@ def setup(rule=(5, 3, 3), n=3, seed=0, amplitude=1e-2):
     rng = np.random.default_rng(seed)
     nodes, conn = beam3d.straight_mesh(0.9, n)
     G, wdet = beam3d.reference_data(beam3d.element_vectors(nodes, conn),
-                                    beam3d.element_lengths(nodes, conn), WIDTH, HEIGHT, rule)
+                                    beam3d.element_lengths(nodes, conn),
+                                    width=WIDTH, height=HEIGHT, rule=rule)
     cur = transform(nodes, random_rotation(rng), rng.standard_normal(3))
     e_nv = cur.reshape(-1, 3) + amplitude * rng.standard_normal((cur.size // 3, 3))
     return e_nv, beam3d.node_vector_connectivity(conn), G, wdet, nodes
@@ -99,7 +100,7 @@ def test_rigid_motion_is_strain_and_force_free():
     rng = np.random.default_rng(11)
     nodes, conn = beam3d.straight_mesh(0.9, 3)
     G, wdet = beam3d.reference_data(beam3d.element_vectors(nodes, conn),
-                                    beam3d.element_lengths(nodes, conn), WIDTH, HEIGHT)
+                                    beam3d.element_lengths(nodes, conn), width=WIDTH, height=HEIGHT)
     cnv = beam3d.node_vector_connectivity(conn)
     e_nv = transform(nodes, random_rotation(rng), 10 * rng.standard_normal(3)).reshape(-1, 3)
     # round-off scales with the translation (|b| ~ 20 here) times the gradients (~1/l)
@@ -119,7 +120,8 @@ def test_constant_strain_of_affine_map():
     E = 0.5 * (A.T @ A - np.eye(3))
     voigt = E[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
     for ref in (nodes, transform(nodes, B, np.zeros(3))):
-        G, wdet = beam3d.reference_data(beam3d.element_vectors(ref, conn), lengths, WIDTH, HEIGHT,
+        G, wdet = beam3d.reference_data(beam3d.element_vectors(ref, conn), lengths,
+                                        width=WIDTH, height=HEIGHT,
                                         rule=(4, 2, 3))
         eps = continuum.strain_at_points(transform(ref, A, rng.standard_normal(3)).reshape(-1, 3), cnv, G)
         assert eps.shape == (3, 24, 6)
@@ -137,7 +139,8 @@ def test_uniaxial_stretch_force():
     params = np.array(lame(YOUNG, 0.0))
     nodes, conn = beam3d.straight_mesh(1.0, 2)
     G, wdet = beam3d.reference_data(beam3d.element_vectors(nodes, conn),
-                                    beam3d.element_lengths(nodes, conn), WIDTH, HEIGHT, (3, 2, 2))
+                                    beam3d.element_lengths(nodes, conn),
+                                    width=WIDTH, height=HEIGHT, rule=(3, 2, 2))
     cnv = beam3d.node_vector_connectivity(conn)
     stretch = 1.01
     e_nv = transform(nodes, np.diag([stretch, 1.0, 1.0]), np.zeros(3)).reshape(-1, 3)

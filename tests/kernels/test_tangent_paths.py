@@ -48,7 +48,8 @@ def beam_case(seed=3):
     rng = np.random.default_rng(seed)
     nodes, conn = beam3d.straight_mesh(0.9, 3)
     G, wdet = beam3d.reference_data(beam3d.element_vectors(nodes, conn),
-                                    beam3d.element_lengths(nodes, conn), 0.1, 0.08, (5, 3, 1))
+                                    beam3d.element_lengths(nodes, conn),
+                                    width=0.1, height=0.08, rule=(5, 3, 1))
     e_nv = deform(nodes, rng, 0.15, 2e-2)
     return e_nv, beam3d.node_vector_connectivity(conn), G, wdet
 

@@ -14,7 +14,8 @@ NS_PARAMS = ns.navier_stokes_params(150.0, lam=40.0)      # λ ≠ 0 exercises e
 NS_PAPER = ns.navier_stokes_params(150.0)                  # eq. 13
 KV_PARAMS = kv.kelvin_voigt_params(YOUNG, POISSON, 3e-5, 1e-5)
 KV_NEG_XI = kv.kelvin_voigt_params(YOUNG, POISSON, 1e-6, 1e-5, form="decoupled")   # ξ < 0
-MODELS = [(viscous.VISCOUS_NAVIER_STOKES, NS_PARAMS), (viscous.VISCOUS_KELVIN_VOIGT, KV_PARAMS)]
+DAMPING_LAWS = [(viscous.VISCOUS_NAVIER_STOKES, NS_PARAMS),
+                (viscous.VISCOUS_KELVIN_VOIGT, KV_PARAMS)]
 IDS = ["navier_stokes", "kelvin_voigt"]
 
 
@@ -43,10 +44,8 @@ class Mesh:
         self.kern = viscous if dim == 3 else viscous2d
         nodes, conn = mod.straight_mesh(0.9, n)
         ref = (mod.element_vectors(nodes, conn), mod.element_lengths(nodes, conn))
-        if dim == 3:
-            self.G, self.wdet = mod.reference_data(*ref, WIDTH, HEIGHT, rule or (5, 3, 3))
-        else:
-            self.G, self.wdet = mod.reference_data(*ref, HEIGHT, WIDTH, rule or (5, 3))
+        self.G, self.wdet = mod.reference_data(*ref, width=WIDTH, height=HEIGHT,
+                                               rule=rule or ((5, 3, 3) if dim == 3 else (5, 3)))
         self.cnv = mod.node_vector_connectivity(conn)
         self.vpn = mod.VECTORS_PER_NODE
         R = random_rotation(rng, dim)
@@ -68,34 +67,34 @@ class Mesh:
         ed[:: self.vpn] += v
         return ed
 
-    def forces(self, e, ed, model, params):
+    def forces(self, e, ed, law, params):
         ne, na = self.cnv.shape
         out = np.full((ne, na, self.dim), np.nan)
-        self.kern.viscous_forces(e, ed, self.cnv, self.G, self.wdet, model, params, out)
+        self.kern.viscous_forces(e, ed, self.cnv, self.G, self.wdet, law, params, out)
         return out
 
-    def tangents(self, e, ed, model, params):
+    def tangents(self, e, ed, law, params):
         ne, na = self.cnv.shape
         n = self.dim * na
         Kde = np.full((ne, n, n), np.nan)
         Kded = np.full((ne, n, n), np.nan)
-        self.kern.viscous_tangents(e, ed, self.cnv, self.G, self.wdet, model, params, Kde, Kded)
+        self.kern.viscous_tangents(e, ed, self.cnv, self.G, self.wdet, law, params, Kde, Kded)
         return Kde, Kded
 
-    def power(self, e, ed, model, params):
-        Q = self.forces(e, ed, model, params)
+    def power(self, e, ed, law, params):
+        Q = self.forces(e, ed, law, params)
         return float(np.sum(Q * ed[self.cnv]))
 
 
 # --------------------------------------------------------------------------- tangents
 
 @pytest.mark.parametrize("dim", [3, 2])
-@pytest.mark.parametrize("model,params", MODELS + [(viscous.VISCOUS_KELVIN_VOIGT, KV_NEG_XI)],
+@pytest.mark.parametrize("law,params", DAMPING_LAWS + [(viscous.VISCOUS_KELVIN_VOIGT, KV_NEG_XI)],
                          ids=IDS + ["kelvin_voigt_neg_xi"])
-def test_tangents_match_central_differences(dim, model, params):
+def test_tangents_match_central_differences(dim, law, params):
     m = Mesh(dim, seed=1)
     ed = m.rates()
-    Kde, Kded = m.tangents(m.e, ed, model, params)
+    Kde, Kded = m.tangents(m.e, ed, law, params)
     ne, na = m.cnv.shape
     h = 1e-6
     fd_de = np.zeros_like(Kde)
@@ -109,7 +108,7 @@ def test_tangents_match_central_differences(dim, model, params):
                     xm = [m.e.copy(), ed.copy()]
                     xp[which][k, i] += h
                     xm[which][k, i] -= h
-                    dQ = m.forces(*xp, model, params)[el] - m.forces(*xm, model, params)[el]
+                    dQ = m.forces(*xp, law, params)[el] - m.forces(*xm, law, params)[el]
                     fd[el, :, dim * a + i] = dQ.reshape(-1) / (2 * h)
     for el in range(ne):
         assert np.linalg.norm(Kde[el] - fd_de[el]) < 1e-6 * np.linalg.norm(Kde[el])
@@ -118,7 +117,7 @@ def test_tangents_match_central_differences(dim, model, params):
         # ∂Q/∂e is genuinely non-symmetric at a general state
         assert np.linalg.norm(Kde[el] - Kde[el].T) > 1e-3 * np.linalg.norm(Kde[el])
     # forces are linear in ė: Q = (∂Q/∂ė) ė exactly
-    Q = m.forces(m.e, ed, model, params)
+    Q = m.forces(m.e, ed, law, params)
     Qlin = np.einsum("eij,ej->ei", Kded, ed[m.cnv].reshape(ne, -1)).reshape(Q.shape)
     assert np.allclose(Q, Qlin, rtol=0, atol=1e-12 * np.abs(Q).max())
 
@@ -128,7 +127,7 @@ def test_tangents_match_central_differences(dim, model, params):
 @pytest.mark.parametrize("dim", [3, 2])
 def test_rigid_motion_of_deformed_body_is_force_free(dim):
     """ė of a rigid motion (ω = 200 rad/s, |v| ~ 10 m/s) of an arbitrarily deformed mesh:
-    ε̇ = 0, Q_v = 0 and zero power for both models, to round-off."""
+    ε̇ = 0, Q_v = 0 and zero power for both damping laws, to round-off."""
     m = Mesh(dim, seed=2, amplitude=0.1)
     W = skew(m.rng, dim, 200.0)
     v = 10.0 * m.rng.standard_normal(dim)
@@ -138,19 +137,19 @@ def test_rigid_motion_of_deformed_body_is_force_free(dim):
     rate = m.kern.strain_rate_at_points(m.e, ed, m.cnv, m.G)
     rate_def = m.kern.strain_rate_at_points(m.e, ed_def, m.cnv, m.G)
     assert np.abs(rate).max() < 1e-13 * np.abs(rate_def).max()
-    for model, params in MODELS + [(viscous.VISCOUS_NAVIER_STOKES, NS_PAPER)]:
-        Q = m.forces(m.e, ed, model, params)
-        Qdef = m.forces(m.e, ed_def, model, params)
+    for law, params in DAMPING_LAWS + [(viscous.VISCOUS_NAVIER_STOKES, NS_PAPER)]:
+        Q = m.forces(m.e, ed, law, params)
+        Qdef = m.forces(m.e, ed_def, law, params)
         assert np.abs(Q).max() < 1e-12 * np.abs(Qdef).max()
-        p = m.kern.dissipation(m.e, ed, m.cnv, m.G, m.wdet, model, params)
-        assert abs(p) < 1e-12 * m.kern.dissipation(m.e, ed_def, m.cnv, m.G, m.wdet, model, params)
+        p = m.kern.dissipation(m.e, ed, m.cnv, m.G, m.wdet, law, params)
+        assert abs(p) < 1e-12 * m.kern.dissipation(m.e, ed_def, m.cnv, m.G, m.wdet, law, params)
         # superposing the rigid rate on a deformation rate changes nothing
-        Qsum = m.forces(m.e, ed_def + ed, model, params)
+        Qsum = m.forces(m.e, ed_def + ed, law, params)
         assert np.allclose(Qsum, Qdef, rtol=0, atol=1e-12 * np.abs(Qdef).max())
     # zero rate: exactly zero
     zero = np.zeros_like(ed)
     assert not np.any(m.kern.strain_rate_at_points(m.e, zero, m.cnv, m.G))
-    assert not np.any(m.forces(m.e, zero, *MODELS[0]))
+    assert not np.any(m.forces(m.e, zero, *DAMPING_LAWS[0]))
 
 
 # --------------------------------------------------------------------------- dissipation
@@ -159,15 +158,15 @@ def test_rigid_motion_of_deformed_body_is_force_free(dim):
 def test_dissipation_is_nonnegative_and_equals_power(dim):
     lowest = np.inf
     ns_min_bulk = ns.navier_stokes_params(10.0, -20.0 / 3 + 1e-9)          # λ + 2μ/3 ≈ 0
-    models = MODELS + [(viscous.VISCOUS_KELVIN_VOIGT, KV_NEG_XI),
+    laws = DAMPING_LAWS + [(viscous.VISCOUS_KELVIN_VOIGT, KV_NEG_XI),
                        (viscous.VISCOUS_NAVIER_STOKES, ns_min_bulk)]
     for seed in range(25):
         m = Mesh(dim, seed=100 + seed, amplitude=0.1, rule=(4, 2, 2) if dim == 3 else (4, 2))
         for _ in range(4):
             ed = m.rates(10.0 ** m.rng.uniform(-2, 2))
-            for model, params in models:
-                p = m.kern.dissipation(m.e, ed, m.cnv, m.G, m.wdet, model, params)
-                assert p == pytest.approx(m.power(m.e, ed, model, params), rel=1e-11)
+            for law, params in laws:
+                p = m.kern.dissipation(m.e, ed, m.cnv, m.G, m.wdet, law, params)
+                assert p == pytest.approx(m.power(m.e, ed, law, params), rel=1e-11)
                 lowest = min(lowest, p / np.sum(ed * ed))
     assert lowest > 0.0
 
@@ -201,7 +200,8 @@ def test_planar_kernels_match_3d_plane_motion():
     m2 = Mesh(2, seed=4, amplitude=0.05, rule=(5, 3))
     nodes, conn = beam3d.straight_mesh(0.9, 3)
     G3, w3 = beam3d.reference_data(beam3d.element_vectors(nodes, conn),
-                                   beam3d.element_lengths(nodes, conn), HEIGHT, WIDTH, (5, 3, 3))
+                                   beam3d.element_lengths(nodes, conn), width=HEIGHT,
+                                   height=WIDTH, rule=(5, 3, 3))
     # beam3d y ↔ beam2d y (height HEIGHT), z is the thickness WIDTH
     e3 = nodes.copy()
     ed3 = np.zeros_like(e3)
@@ -210,11 +210,11 @@ def test_planar_kernels_match_3d_plane_motion():
     e3[:, :3, :2] = e2
     ed3[:, :3, :2] = ed2
     e3[:, :3, 2] = 0.0
-    for model, params in MODELS:
-        Q2 = m2.forces(e2.reshape(-1, 2), ed2.reshape(-1, 2), model, params)
+    for law, params in DAMPING_LAWS:
+        Q2 = m2.forces(e2.reshape(-1, 2), ed2.reshape(-1, 2), law, params)
         cnv3 = beam3d.node_vector_connectivity(conn)
         Q3 = np.empty((3, 8, 3))
-        viscous.viscous_forces(e3.reshape(-1, 3), ed3.reshape(-1, 3), cnv3, G3, w3, model, params,
+        viscous.viscous_forces(e3.reshape(-1, 3), ed3.reshape(-1, 3), cnv3, G3, w3, law, params,
                                Q3)
         # 3D node vectors (r, r_x, r_y) of each node ↔ the 2D ones; no out-of-plane force on
         # them and no in-plane force on r_z (σ33 = λ tr D loads r_z along z, but ṙ_z = 0: no work)
@@ -232,7 +232,7 @@ def test_planar_params():
 
 
 @pytest.mark.parametrize("dim", [3, 2])
-def test_bad_model_code_is_rejected(dim):
+def test_bad_damping_law_code_is_rejected(dim):
     m = Mesh(dim, seed=5)
     with pytest.raises(ValueError):
         m.forces(m.e, m.rates(), 7, NS_PARAMS)

@@ -85,7 +85,8 @@ def transform(nodes, A, b):
 def mesh(length=0.9, n=3, rule=(5, 3, 3)):
     nodes, conn = beam3d.straight_mesh(length, n)
     G, wdet = beam3d.reference_data(beam3d.element_vectors(nodes, conn),
-                                    beam3d.element_lengths(nodes, conn), WIDTH, HEIGHT, rule)
+                                    beam3d.element_lengths(nodes, conn),
+                                    width=WIDTH, height=HEIGHT, rule=rule)
     return nodes, beam3d.node_vector_connectivity(conn), G, wdet
 
 
