@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import attachment, crank, pin, prescribed, revolute, slider, spherical
+from . import attachment, crank, distance, pin, prescribed, revolute, slider, spherical
 from .joint import JointType
 
 __all__ = ["Joint", "JOINTS"]
@@ -35,5 +35,6 @@ JOINTS: dict[str, Joint] = {j.name: j for j in (
     Joint("prismatic", slider.PRISMATIC, has_hessian=True),
     Joint("prescribed", prescribed.PRESCRIBED, has_hessian=True),
     Joint("attachment", attachment.ATTACHMENT, has_hessian=True),
+    Joint("distance", distance.DISTANCE, has_hessian=True),
 )}
 """Scene joint types by ``type``, in documentation order."""

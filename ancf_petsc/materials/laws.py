@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import hooke, kelvin_voigt, mooney_rivlin, navier_stokes, neo_hookean
+from . import hooke, kelvin_voigt, mooney_rivlin, navier_stokes, neo_hookean, yeoh
 from .plane import plane_params
 
 __all__ = ["Param", "Form", "Law", "Damping", "LAWS", "FORMS", "DAMPING", "HOOKE", "code",
@@ -132,6 +132,16 @@ LAWS: dict[str, Law] = {law.name: law for law in (
         form_doc="'isochoric' (default) or 'paper' (eq. 16 as printed: S = 2 (mu10 + 2 mu01) I "
                  "at C = I).",
         default_form="isochoric"),
+    Law("yeoh", "Yeoh law, sum_{i=1..3} c_i0 (I1 - 3)^i, with the volumetric penalty "
+        "k (J - 1)^2 / 2 (small-strain shear modulus 2 c10; c20 = c30 = 0: neo-Hookean with "
+        "phi = 2 c10); on beam2d in plane strain.",
+        (Param("c10", "Material constant c10.", unit="Pa", lo=0.0, lo_open=True),
+         Param("c20", "Material constant c20.", unit="Pa", default=0.0),
+         Param("c30", "Material constant c30.", unit="Pa", default=0.0), _PENALTY),
+        lambda m: yeoh.params(m["c10"], m["c20"], m["c30"], m["k"]),
+        (Form("paper", yeoh.point_paper, (1, 3, 4)),
+         Form("isochoric", yeoh.point_isochoric, (1, 3, 4, 5))),
+        form_doc=_FORM_DOC.format(s="2 c10 I", extra=""), default_form="isochoric"),
 )}
 """Elastic laws by scene name, in kernel-code order."""
 
