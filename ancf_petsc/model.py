@@ -27,11 +27,13 @@ class Body:
 
     name: str
     element: object                 # element family module (e.g. elements.beam3d)
-    material: dict
+    material: dict | None           # the validated material (None for a rigid body)
     nodes_e0: np.ndarray            # (n_nodes, vectors_per_node, vdim)
     conn: np.ndarray                # (n_el, nodes_per_element), body-local node ids
     node_offset: int = 0            # global id of the body's first node
-    geometry: dict = field(default_factory=dict)
+    mesh: object = None             # scene.meshing.Mesh: geometry keywords, rule, extras
+    table: dict = field(default_factory=dict)   # the validated [bodies.<name>] table
+    rigid: bool = False             # a rigid body (one reference node)
 
     @property
     def n_nodes(self) -> int:
@@ -137,9 +139,7 @@ class Model:
             o.destroy()
         self.residual_calls = self.jacobian_calls = 0
         for t in self.terms:
-            t.calls = 0
-            if hasattr(t, "tangent_calls"):
-                t.tangent_calls = 0
+            t.reset_counters()
 
     # ------------------------------------------------------------------ output
     def probe_values(self, x: PETSc.Vec) -> np.ndarray:
@@ -189,7 +189,7 @@ class Model:
         else:
             vals[:] = 0.0
         for term in self.terms:
-            if hasattr(term, "add_jacobian"):
+            if term.has_tangent:
                 term.add_jacobian(t, self.e_loc, self.edot_loc, vals,
                                   self._offsets[term.block.name], shift_v)
         EV_JACOBIAN.end()

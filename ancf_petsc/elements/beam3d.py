@@ -9,7 +9,7 @@ configuration x ∈ [0, l], y ∈ [−w/2, w/2], z ∈ [−h/2, h/2] with ξ = x
     s5 = 3ξ² − 2ξ³,      s6 = l(−ξ² + ξ³),      s7 = lξη,         s8 = lξζ.
 
 This module provides the shape functions, a straight mesh generator and the per-point reference
-data (G_a = J0⁻ᵀ ∇ₓs_a, w·det J0) consumed by the generic kernels of `continuum.py`, plus the
+data (G_a = J0⁻ᵀ ∇ₓs_a, w·det J0) consumed by the kernels of `kernels.elastic3d`, plus the
 constant mass matrix M̄ (M = M̄ ⊗ I₃) and the gravity weights ∫ρ0 s_a dV0 (DESIGN §3).
 """
 
@@ -123,7 +123,7 @@ def _reference_jacobian(e0_el, grads):
     return J0, det
 
 
-def reference_data(e0_el, lengths, width, height, rule=(5, 3, 3)):
+def reference_data(e0_el, lengths, *, width, height, rule=(5, 3, 3)):
     """Per-point reference data of DESIGN §3 -> (G (ne, nq, 8, 3), wdet (ne, nq)).
 
     G[e, q, a] = J0⁻ᵀ ∇ₓs_a and wdet[e, q] = w_q (incl. the box mapping) · det J0, so that
@@ -149,7 +149,7 @@ def _density_weights(e0_el, lengths, width, height, rho):
     return s, rho * w * det
 
 
-def mass_bar(e0_el, lengths, width, height, rho):
+def mass_bar(e0_el, lengths, *, width, height, rho):
     """Scalar element mass matrices M̄_ab = ∫ρ0 s_a s_b dV0 (ne, 8, 8), exact; M = M̄ ⊗ I₃.
 
     rho: scalar or per-element (ne,) reference density.
@@ -158,7 +158,7 @@ def mass_bar(e0_el, lengths, width, height, rho):
     return np.ascontiguousarray(np.einsum("eq,eqa,eqb->eab", rw, s, s))
 
 
-def volume_weights(e0_el, lengths, width, height, rho):
+def volume_weights(e0_el, lengths, *, width, height, rho):
     """∫ρ0 s_a dV0 (ne, 8), exact: the gravity force on node vector a is g times this (§3)."""
     s, rw = _density_weights(e0_el, lengths, width, height, rho)
     return np.ascontiguousarray(np.einsum("eq,eqa->ea", rw, s))

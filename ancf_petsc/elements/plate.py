@@ -20,7 +20,7 @@ c = (1, a, b, 1) (since r_ξ = a r_x, r_η = b r_y).
 A curved reference configuration is given by the reference nodal coordinates e0 alone:
 J0 = ∂X/∂x = Σ_a e0_a ⊗ ∇ₓs_a, J = Je J0⁻¹, dV0 = det J0 dV (paper §4, DESIGN §3). The module
 mirrors `beam3d`: per-point reference data (G_a = J0⁻ᵀ∇ₓs_a, w det J0) for the generic kernels
-of `continuum.py`, the constant scalar mass matrix M̄ (M = M̄ ⊗ I₃) and the gravity weights.
+of `kernels.elastic3d`, the constant scalar mass matrix M̄ (M = M̄ ⊗ I₃) and the gravity weights.
 Element sizes are given per element, sizes (ne, 2) = (a, b); thickness t is a scalar or (ne,).
 """
 
@@ -29,6 +29,7 @@ import functools
 import numpy as np
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 from .connectivity import gather_node_vectors
 from .connectivity import node_vector_connectivity as _node_vector_connectivity
 from .quadrature import box_rule, gauss_legendre

@@ -1,7 +1,7 @@
 """Invariants of C = JᵀJ and the tensor basis of isotropic hyperelastic tangents (DESIGN §3).
 
 Symmetric tensors are Voigt 6-tuples (11, 22, 33, 12, 13, 23) of tensor components, J a
-row-major 9-tuple, as in `ancf_petsc.elements.continuum`. With E = ½(C − I), S = ∂Ψ/∂E = 2∂Ψ/∂C
+row-major 9-tuple, as in `ancf_petsc.kernels.elastic3d`. With E = ½(C − I), S = ∂Ψ/∂E = 2∂Ψ/∂C
 and the material tangent ℂ = ∂S/∂E = 2∂S/∂C. In the engineering-shear Voigt convention of
 `hooke.voigt_tangent` (D acts on {δε11, δε22, δε33, 2δε12, 2δε13, 2δε23}) D[r, c] is just the
 tensor component ℂ_IJKL with r ↔ (I, J), c ↔ (K, L), since ℂ has minor symmetries.
@@ -16,6 +16,8 @@ ch. 6).
 """
 
 from numba import njit
+
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 
 __all__ = ["det3", "right_cauchy_green", "trace", "second_invariant", "inverse",
            "fill_tangent", "volumetric_penalty"]

@@ -6,7 +6,7 @@ from ..errors import SceneError
 from ..checks import Each, Rule, at_least, between, one_of, required_iff
 from ..kinds import IDENT, INT, NODE, SPACE, STRING, VEC3
 from ..spec import OPTIONAL, Field, Table
-from .fields import body_field
+from ..fields import body_field
 
 NODE_QUANTITIES = ("position", "displacement", "det_J", "gradient_norm", "radial_displacement")
 """Probe quantities of one node (the probe's `node`)."""
