@@ -24,20 +24,16 @@ class Mesh:
     extra: dict | None = None               # e.g. plate sizes/thickness for face loads
 
 
-def _beam3d(b: dict) -> Mesh:
-    nodes, conn = beam3d.straight_mesh(b["length"], b["elements"], origin=tuple(b["origin"]))
-    lengths = beam3d.element_lengths(nodes, conn)
-    return Mesh(beam3d, nodes, conn, lambda sl: {"lengths": lengths[sl], "width": b["width"],
-                                                 "height": b["height"]},
-                tuple(b["quadrature"]))
-
-
-def _beam2d(b: dict) -> Mesh:
-    nodes, conn = beam2d.straight_mesh(b["length"], b["elements"], origin=tuple(b["origin"]))
-    lengths = beam2d.element_lengths(nodes, conn)
-    return Mesh(beam2d, nodes, conn, lambda sl: {"lengths": lengths[sl], "width": b["width"],
-                                                 "height": b["height"]},
-                tuple(b["quadrature"]))
+def _beam(family) -> Callable[[dict], Mesh]:
+    """Mesher of a straight beam family (beam3d, beam2d): equal elements along x, the section
+    sizes width and height as geometry keywords."""
+    def mesh(b: dict) -> Mesh:
+        nodes, conn = family.straight_mesh(b["length"], b["elements"], origin=tuple(b["origin"]))
+        lengths = family.element_lengths(nodes, conn)
+        return Mesh(family, nodes, conn, lambda sl: {"lengths": lengths[sl], "width": b["width"],
+                                                     "height": b["height"]},
+                    tuple(b["quadrature"]))
+    return mesh
 
 
 def _plate(b: dict) -> Mesh:
@@ -84,7 +80,8 @@ def _rigid(b: dict) -> Mesh:
                 {"rotation": R})
 
 
-MESHERS = {"beam3d": _beam3d, "beam2d": _beam2d, "plate": _plate, "rigid": _rigid}
+MESHERS = {"beam3d": _beam(beam3d), "beam2d": _beam(beam2d), "plate": _plate,
+           "rigid": _rigid}
 
 
 def make_mesh(body: dict) -> Mesh:
