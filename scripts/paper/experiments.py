@@ -22,10 +22,10 @@ from .runner import ROOT, Runner, integrator
 
 # (full, quick) simulated time of each group of runs [s]
 SPANS = {
-    "8.2_fig": (1.0, 0.1), "8.2_cpu": (0.1, 0.002),
-    "8.3_fig": (0.3, 0.05), "8.3_cpu": (0.002, 0.0002),
-    "8.4_fig20": (0.01, 0.002), "8.4_fig21": (0.02, 0.004),
-    "8.5_fig": (0.5, 0.05),
+    "8.2_fig": (1.0, 0.05), "8.2_cpu": (0.1, 0.002),
+    "8.3_fig": (0.3, 0.05), "8.3_cpu": (0.002, 0.0001),
+    "8.4_fig20": (0.01, 0.002), "8.4_fig21": (0.02, 0.003),
+    "8.5_fig": (1.0, 0.02), "8.5_damped": (0.2, 0.005),
     "fig22": (0.01, 0.005), "fig27": (0.02, 0.005),
 }
 
@@ -293,24 +293,31 @@ def tire(ctx):
 
 
 # --------------------------------------------------------------------------- §8.4, §8.5
-def _comparison_runs(ctx, prefix, scene, material, T, viscosity, filter_dt, base=()):
-    """The runs of Figs. 20/21 (§8.4) and 24–26 (§8.5): explicit Adams, TLISMNI/Adams,
-    TLISMNI/HHT, TLISMNI/Adams with Navier–Stokes damping, and TS alpha with ρ∞ = 0.54 at a
-    large step (the HHT-type filter at the step where it filters)."""
-    base = list(base)
+def _comparison_runs(ctx, prefix, scene, material, T, viscosity, filter_dt, T_damped=None,
+                     ts_dt=None):
+    """The runs of Figs. 20/21 (§8.4) and 24–26 (§8.5) over T: explicit Adams, TLISMNI/Adams,
+    TLISMNI/HHT, TLISMNI/Adams with Navier–Stokes damping (over ``T_damped``, default T: its
+    step can be bounded by the viscous eigenvalues), TS alpha with ρ∞ = 0.54 at a large step
+    (the HHT-type filter at a step where it filters) and, with ``ts_dt``, the damped solution
+    by TS alpha (ρ∞ = 1) over T."""
+    damped = [f"materials.{material}.damping=navier_stokes",
+              f"materials.{material}.viscosity={viscosity!r}"]
     runs, desc = {}, {}
-    for key, method, extra in (("explicit", "explicit_adams", []),
-                               ("adams", "tlismni_adams", []),
-                               ("hht", "tlismni_hht", []),
-                               ("adams_damped", "tlismni_adams",
-                                [f"materials.{material}.damping=navier_stokes",
-                                 f"materials.{material}.viscosity={viscosity!r}"])):
-        integ, d = method_table(ctx, method, T, scene, base)
-        runs[key] = ctx.runner.run(f"{prefix}_{key}", scene, base + extra + [f"integrator={integ}"])
-        desc[key] = d
+    for key, method, extra, span in (("explicit", "explicit_adams", [], T),
+                                     ("adams", "tlismni_adams", [], T),
+                                     ("hht", "tlismni_hht", [], T),
+                                     ("adams_damped", "tlismni_adams", damped, T_damped or T)):
+        integ, d = method_table(ctx, method, span, scene)
+        runs[key] = ctx.runner.run(f"{prefix}_{key}", scene, extra + [f"integrator={integ}"])
+        desc[key] = d + ("" if span == T else f", to {span:g} s")
     integ = integrator("ts_alpha", T, filter_dt, rho_infinity=TS_FILTER["rho_infinity"])
-    runs["ts_filter"] = ctx.runner.run(f"{prefix}_ts_filter", scene, base + [f"integrator={integ}"])
+    runs["ts_filter"] = ctx.runner.run(f"{prefix}_ts_filter", scene, [f"integrator={integ}"])
     desc["ts_filter"] = f"ρ∞ = 0.54, dt = {filter_dt:g} s"
+    if ts_dt is not None:
+        integ = integrator("ts_alpha", T, ts_dt, rho_infinity=1.0)
+        runs["ts_damped"] = ctx.runner.run(f"{prefix}_ts_damped", scene,
+                                           damped + [f"integrator={integ}"])
+        desc["ts_damped"] = f"ρ∞ = 1, dt = {ts_dt:g} s"
     return runs, desc
 
 
@@ -325,6 +332,23 @@ def _agreement(a, b, probe="midpoint", column=0):
 def _late_ptp(path, t0, probe="midpoint", column=0):
     t, y = plots.probe(path, probe, column)
     return float(np.ptp(y[t >= t0]))
+
+
+def oscillation(path, period, t0=0.0, probe="midpoint", column=0):
+    """RMS of a probe column about its moving average over one ``period`` (the amplitude of
+    the vibration at that period and faster, without the slow motion), over t ≥ t0 + period/2
+    to the end − period/2; on a uniform resampling of the record."""
+    t, y = plots.probe(path, probe, column)
+    n = max(int(round(period / np.diff(t).min())), 2) if len(t) > 2 else 2
+    tu = np.linspace(t[0], t[-1], max(len(t), int((t[-1] - t[0]) / period * n) + 1))
+    yu = np.interp(tu, t, y)
+    w = max(int(round(period / (tu[1] - tu[0]))), 1)
+    if w >= len(tu) or len(t) < 4:
+        return None
+    avg = np.convolve(yu, np.ones(w) / w, mode="valid")
+    mid = tu[(w - 1) // 2: (w - 1) // 2 + len(avg)]
+    keep = mid >= t0 + period / 2
+    return float(np.sqrt(np.mean((yu[(w - 1) // 2: (w - 1) // 2 + len(avg)] - avg)[keep] ** 2)))
 
 
 def planar_pendulum(ctx):
@@ -360,19 +384,22 @@ def planar_pendulum(ctx):
     for k, r in runs.items():
         if r["error"] is None:
             claims[k] = {"wall_time_s": r["wall_time_s"], "steps": r["steps_accepted"],
-                         "late_ptp_transverse": _late_ptp(r["output"], T / 2)}
+                         "late_ptp_transverse": _late_ptp(r["output"], T / 2),
+                         "bending_rms_second_half": oscillation(r["output"], 1 / 897.0, T / 2)}
     return {"figures": figs, "tables": [], "claims": claims}
 
 
 def slider_crank(ctx):
     """§8.5 (Figs. 24–26) at the paper's E = 2e8 Pa."""
     T = ctx.span("8.5_fig")
-    runs, desc = _comparison_runs(ctx, "p85", "slider_crank_flexible", "steel", T, 2e6, 0.02)
+    runs, desc = _comparison_runs(ctx, "p85", "slider_crank_flexible", "steel", T, 2e6, 0.01,
+                                  T_damped=ctx.span("8.5_damped"), ts_dt=1e-4)
     L = {"explicit": label("explicit_adams", "undamped", desc["explicit"]),
          "adams": label("tlismni_adams", "undamped", desc["adams"]),
          "hht": label("tlismni_hht", "undamped", desc["hht"]),
          "adams_damped": label("tlismni_adams", "damped μ = 2e6 Pa s", desc["adams_damped"]),
-         "ts_filter": label("ts_alpha", "undamped", desc["ts_filter"])}
+         "ts_filter": label("ts_alpha", "undamped", desc["ts_filter"]),
+         "ts_damped": label("ts_alpha", "damped μ = 2e6 Pa s", desc["ts_damped"])}
     cur = lambda k, c: {"file": ok(runs[k]), "probe": "midpoint", "column": c,  # noqa
                         "label": L[k]}
     cap = ("Connecting rod of 8 beam2d elements, E = 2e8 Pa; crank 0.15 m at pi rad/s; the "
@@ -384,12 +411,16 @@ def slider_crank(ctx):
     for fig, col, what in (("fig25_crank_transverse.png", "transverse", "Fig. 25"),
                            ("fig26_crank_axial.png", "axial", "Fig. 26")):
         figs.append(plots.time_plot(
-            ctx.out / fig, [cur(k, col) for k in ("adams", "hht", "adams_damped", "ts_filter")],
+            ctx.out / fig, [cur(k, col) for k in ("adams", "hht", "adams_damped", "ts_damped",
+                                                  "ts_filter")],
             f"midpoint {col} deformation [m]",
             f"{what}: slider crank, connecting-rod midpoint {col} deformation (§8.5)",
-            cap + " TLISMNI/HHT at its convergence-bounded step does not filter the 4 Hz mode; "
-            "TS alpha (rho_inf = 0.54) at dt = 0.02 s is the HHT-type filter at a step where "
-            "it acts."))
+            cap + " TLISMNI/HHT at its convergence-bounded step does not filter the 4 Hz mode "
+            "(alpha = -0.3 damps a mode by about -alpha(1+alpha)^2 (omega h)^3/8 per step); TS "
+            "alpha with the same rho_inf = 0.54 at dt = 0.01 s (omega_1 h = 0.25) damps it a "
+            "little. With mu = 2e6 Pa s the functional iteration of TLISMNI/Adams is bounded by "
+            "the viscous eigenvalues (steps < 1e-6 s): it is run over a shorter span, and TS "
+            "alpha gives the damped solution over the whole span."))
     claims = {"t_end": T, "young": 2e8}
     if not (runs["explicit"]["error"] or runs["adams"]["error"]):
         claims["fig24_adams_vs_explicit_rel"] = _agreement(runs["adams"]["output"],
@@ -399,6 +430,8 @@ def slider_crank(ctx):
             claims[k] = {"wall_time_s": r["wall_time_s"], "steps": r["steps_accepted"],
                          "repartitions": r.get("repartitions"),
                          "late_ptp_transverse": _late_ptp(r["output"], T / 2),
+                         "bending_rms_after_0.25s": oscillation(r["output"], 0.25, 0.25),
+                         "t_final": r.get("t_final"),
                          "slider_error_m": _slider_error(r["output"])}
     return {"figures": figs, "tables": [], "claims": claims}
 

@@ -30,6 +30,15 @@ def last_line(text: str) -> str:
     return lines[-1] if lines else ""
 
 
+def summary_line(text: str) -> dict:
+    """The run's one-line JSON summary: the last line that is a JSON object (PETSc may print
+    "Option left: ..." for an unused option after it)."""
+    for ln in reversed(text.strip().splitlines()):
+        if ln.startswith("{"):
+            return json.loads(ln)
+    raise ValueError("no JSON summary in the output")
+
+
 def integrator(method: str, t_end: float, dt: float, **keys) -> str:
     """``--set integrator={...}`` value: the whole integrator table."""
     items = {"method": method, "t_end": t_end, "dt": dt, **keys}
@@ -86,7 +95,10 @@ class Runner:
         if res is not None and res.returncode != 0:
             row["error"] = last_line(res.stderr) or f"exit status {res.returncode}"
         elif res is not None:
-            row.update(json.loads(last_line(res.stdout)))
+            try:
+                row.update(summary_line(res.stdout))
+            except ValueError as exc:
+                row["error"] = f"{exc}: {last_line(res.stdout)}"
         if row["error"]:
             self.log(f"  {rid}: FAILED: {row['error']}")
         self.rows.append(row)
