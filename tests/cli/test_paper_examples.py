@@ -241,3 +241,27 @@ def test_modes_refuse_a_mechanism_without_degrees_of_freedom(shared_tmp, capsys)
     assert status == 2 and not out.exists()
     if world().rank == 0:
         assert "no degree of freedom" in err
+
+
+@pytest.mark.skipif(not SERIAL, reason="runs the benchmark's subprocesses serially")
+def test_cpu_benchmark_runs_on_the_slider_crank(tmp_path):
+    """scripts/bench_pendulum.py --scene (Fig. 27) takes its steps from ``ancf-petsc modes``
+    on the scene without its joints: the rigid crank and slider stay, with their rigidity
+    constraints (constrained modes)."""
+    import subprocess
+
+    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_pendulum.py"),
+                          "--scene", str(CRANK), "--young", "2e8", "--methods", "ts_alpha",
+                          "tlismni_hht", "--t-end", "0.002", "--out-dir", str(tmp_path)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stdout + res.stderr
+    last = json.loads(res.stdout.strip().splitlines()[-1])
+    assert set(last["2e+08"]) == {"ts_alpha", "tlismni_hht"}
+    assert all(isinstance(v, float) and v > 0 for v in last["2e+08"].values())
+    meta = json.loads((tmp_path / "bench_pendulum.json").read_text())
+    freq = meta["frequencies"]["2e+08"]
+    # free-free rod (the 9 rigid modes left out): second flexible mode (7.853² / 2π L²) √(EI/ρA),
+    # about 5 % higher with the planar element's Poisson locking at ν = 0.3
+    f_free = 7.8532**2 / (2 * np.pi) * np.sqrt(2e8 * 0.05**2 / 12 / 7200)
+    assert freq["f_2"] == pytest.approx(f_free, rel=0.08)
+    assert freq["omega_max"] == pytest.approx(2 * np.pi * 2234.5, rel=1e-3)
