@@ -28,14 +28,16 @@ hence, per point and block (a, b), with c = det J (times the quadrature weight):
 Dissipation density S_v:ε̇ = τ:D = det J (λ tr(D)² + 2μ D:D) ≥ 0 for μ ≥ 0, λ ≥ −2μ/3.
 
 Planar variant (suffix `_2d`): the same formulas with 2×2 tensors (row-major 4-tuples, Voigt
-(11, 22, 12)); see `ancf_petsc.elements.viscous2d` for the planar assumption.
+(11, 22, 12)); see `ancf_petsc.kernels.viscous2d` for the planar assumption.
 
 Symmetric tensors are Voigt 6-tuples (11, 22, 33, 12, 13, 23) of tensor components, 3×3
-matrices row-major 9-tuples, as in `ancf_petsc.elements.continuum`.
+matrices row-major 9-tuples, as in `ancf_petsc.kernels.elastic3d`.
 """
 
 import numpy as np
 from numba import njit
+
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 
 from .hooke import lame
 
