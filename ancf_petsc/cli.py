@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
@@ -42,9 +43,13 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _rank() -> int:
+def _world():
     from mpi4py import MPI
-    return MPI.COMM_WORLD.rank
+    return MPI.COMM_WORLD
+
+
+def _rank() -> int:
+    return _world().rank
 
 
 def _fail(msg: str, status: int) -> int:
@@ -53,12 +58,14 @@ def _fail(msg: str, status: int) -> int:
     return status
 
 
-def _prepare(args, petsc_args, default_out):
-    """Validate the scene and the output path before any work; then start PETSc.
+def _prepare(args, petsc_args, default_out, side_files=lambda out: ()):
+    """Validate the scene; start PETSc; check the scene's size (memory, index range) and the
+    output path before any work.
 
     Returns (scene, out) or an exit status."""
     from .io.results import check_output_path
     from .scene import SceneError, load_scene
+    from .scene.estimate import check_memory
 
     try:
         scene = load_scene(args.scene, args.overrides)
@@ -66,58 +73,128 @@ def _prepare(args, petsc_args, default_out):
         return _fail(f"scene file {args.scene!r} not found", 2)
     except SceneError as exc:
         return _fail(str(exc), 2)
-    out = args.out or default_out(scene)
-    problem = check_output_path(out)
-    if problem:
-        return _fail(f"cannot write results to {out!r}: {problem}", 2)
     import petsc4py
     petsc4py.init([sys.argv[0]] + petsc_args)
+    from petsc4py import PETSc
+
+    problem = check_memory(scene, _world(), index_bits=8 * np.dtype(PETSc.IntType).itemsize)
+    if problem:
+        return _fail(problem, 2)
+    out = args.out or default_out(scene)
+    problem = _world().bcast(check_output_path(out, *side_files(out)) if _rank() == 0 else None)
+    if problem:
+        return _fail(f"cannot write results to {out!r}: {problem}", 2)
     return scene, out
 
 
 def run(args, petsc_args) -> int:
-    prepared = _prepare(args, petsc_args, lambda s: s.data["output"]["file"])
+    """``ancf-petsc run``: results streamed to the partial file, moved onto ``--out`` when the
+    run completes (:mod:`.io.stream`); a failed or interrupted run keeps its partial file."""
+    from .io.stream import partial_path
+
+    prepared = _prepare(args, petsc_args, lambda s: s.data["output"]["file"],
+                        lambda out: (partial_path(out),))
     if isinstance(prepared, int):
         return prepared
     scene, out = prepared
     from petsc4py import PETSc
 
-    from .integrators import IntegrationError, make_integrator
-    from .io.progress import Progress
-    from .io.results import ProbeRecorder, write_results
+    from .integrators import make_integrator
     from .scene.builder import build_model
 
     comm = PETSc.COMM_WORLD
     model = build_model(scene, comm)
-    settings = scene.data["integrator"]
-    integ = make_integrator(model, settings)
-    progress = Progress(settings["t_end"], f"{scene.name} ({settings['method']})", comm.getRank(),
-                        enabled=not args.quiet)
-    rec = ProbeRecorder(model, scene.data["output"]["every"], progress)
+    integ = make_integrator(model, scene.data["integrator"])
+    stream = _open_stream(out, scene, integ)
+    if isinstance(stream, int):
+        return stream
     try:
-        stats = integ.run(rec)
-    except IntegrationError as exc:
-        progress.close()
-        return _fail(str(exc), 1)
+        return _integrate(args, scene, model, integ, stream)
+    except BaseException as exc:             # a bug: record it in the partial file, then raise
+        if stream is not None:
+            stream.abandon(f"internal error: {type(exc).__name__}: {exc}")
+        raise
+
+
+def _open_stream(out, scene, integ):
+    """The run's partial file (rank 0; None elsewhere) or exit status 2 on every rank."""
+    from .io.stream import ResultStream
+
+    stream, problem = None, None
+    if _rank() == 0:
+        try:
+            stream = ResultStream(out, scene, step_log=lambda: getattr(integ, "step_log", None))
+        except OSError as exc:
+            problem = f"cannot create the partial result file beside {out!r}: {exc} " \
+                      "(is another run writing it?)"
+    problem = _world().bcast(problem)
+    return _fail(problem, 2) if problem else stream
+
+
+def _integrate(args, scene, model, integ, stream) -> int:
+    """Run the integrator with the recorder as observer; close the result file."""
+    import time
+
+    from .integrators import IntegrationError
+    from .io.interrupt import StopRequests, find_interruption
+    from .io.progress import Progress
+    from .io.recorder import ProbeRecorder
+
+    comm = model.comm
+    settings = scene.data["integrator"]
+    progress = Progress(settings["t_end"], f"{scene.name} ({settings['method']})", _rank(),
+                        enabled=not args.quiet)
+    t0 = time.perf_counter()
+    stats, reason, status = None, "", 0
+    with StopRequests(_world(), on_signal=stream.mark if stream is not None else None) as stop:
+        rec = ProbeRecorder(model, scene.data["output"]["every"], progress, stream, stop,
+                            memory=False)
+        try:
+            stats = integ.run(rec)
+        except Exception as exc:
+            stopped = find_interruption(exc)
+            if stopped is None and not isinstance(exc, IntegrationError):
+                raise
+            reason, status = (stopped.reason, stopped.status) if stopped else (str(exc), 1)
+            if stopped and rec.t_last is not None:
+                reason += f" at t = {rec.t_last:.6g} s"
     progress.close()
     rec.finish()
-    summary = stats.summary()
-    summary.update(scene=scene.name, output=out, terms=model.term_names)
-    if comm.getRank() == 0:
-        t, probes = rec.arrays()
-        meta = {p.name: {"columns": list(p.columns), "quantity": p.quantity, "node": p.node,
-                         "unit": p.unit}
-                for p in model.probes}
-        write_results(out, t, probes, meta, summary, scene,
-                      {"integrator_parameters": json.dumps(getattr(integ, "parameters", {}))},
-                      getattr(integ, "step_log", None))
+    if stats is not None:
+        summary = dict(stats.summary(), complete=True)
+    else:
+        summary = {"method": settings["method"], "ranks": comm.getSize(), "complete": False,
+                   "reason": reason, "wall_time_s": time.perf_counter() - t0,
+                   "steps_accepted": rec.steps_accepted, "t_final": rec.t_last}
+    summary.update(scene=scene.name, terms=model.term_names)
+    return _close(stream, summary, integ, rec, status)
+
+
+def _close(stream, summary, integ, rec, status) -> int:
+    """Rank 0 closes the result file and reports; every rank returns rank 0's status."""
+    if _rank() == 0:
+        complete = summary["complete"]
+        summary["output"] = stream.out if complete else stream.path
+        attrs = {"integrator_parameters": json.dumps(getattr(integ, "parameters", {}))}
+        from .io.results import summary_attributes
+        attrs.update(summary_attributes(summary))
+        try:
+            path = stream.close(complete, summary.get("reason", ""), attrs)
+        except OSError as exc:
+            status = _fail(f"could not finish the result file {stream.path!r}: {exc}", 1)
+            complete = False
+        else:
+            if not complete:
+                _fail(summary["reason"], status)
+                span = "" if rec.t_last is None else f", t = {rec.t_first:g} ... {rec.t_last:g} s"
+                before = ("left unchanged" if os.path.exists(stream.out) else "not written")
+                print(f"ancf-petsc: partial results ({rec.recorded} rows{span}) kept in "
+                      f"{path} (complete = false); {stream.out} {before}", file=sys.stderr)
         print(json.dumps(summary), flush=True)
-    return 0
+    return _world().bcast(status)
 
 
 def modes(args, petsc_args) -> int:
-    import os
-
     if args.modes < 1:
         return _fail(f"--modes must be >= 1 (got {args.modes})", 2)
     prepared = _prepare(args, petsc_args,
@@ -168,9 +245,13 @@ def modes(args, petsc_args) -> int:
 
 
 def main(argv=None) -> int:
-    """Entry point. An unexpected error on any rank aborts all ranks (no silent hang)."""
+    """Entry point. An unexpected error on any rank aborts all ranks (no silent hang); Ctrl-C
+    outside a run (a run stops cleanly, :mod:`.io.interrupt`) exits 130 without a traceback."""
     try:
         return _main(argv)
+    except KeyboardInterrupt:
+        print("\nancf-petsc: interrupted (SIGINT)", file=sys.stderr)
+        return 130
     except Exception:
         from mpi4py import MPI
         if MPI.COMM_WORLD.size > 1:

@@ -71,16 +71,34 @@ def resolve_node(body: dict, node, key: str = "node") -> int:
     return node % n
 
 
-def resolve_nodes(body: dict, node, key: str = "node", allow_sets: bool = False) -> np.ndarray:
-    """Node indices of a single-node reference or, where allowed, of a named node set."""
+SET_NAMES = {"rectangle": ("y0", "y1", "edges_y", "x0", "x1", "boundary"),
+             "cylinder": ("end0", "end1", "ends"), "tire": ("bead0", "bead1", "beads")}
+"""Named node sets of the plate meshes besides 'all' (the order of :func:`node_sets`)."""
+
+
+def set_names(body: dict) -> tuple[str, ...]:
+    """Names of a body's node sets."""
+    return ("all",) + (SET_NAMES[body["mesh"]] if body["element"] == "plate" else ())
+
+
+def check_node(body: dict, node, key: str = "node", allow_sets: bool = False) -> None:
+    """Check a node reference without building any node array (validation must not allocate
+    in proportion to the mesh: the size check comes after it)."""
     if isinstance(node, str) and node not in ("first", "last"):
-        sets = node_sets(body)
         if not allow_sets:
             raise SceneError(key, f"a single node is required here, not a node set ({node!r})")
-        if node not in sets:
+        if node not in set_names(body):
             raise SceneError(key, f"unknown node set {node!r} (this body has: "
-                                  + ", ".join(sets) + ")")
-        return sets[node]
+                                  + ", ".join(set_names(body)) + ")")
+        return
+    resolve_node(body, node, key)
+
+
+def resolve_nodes(body: dict, node, key: str = "node", allow_sets: bool = False) -> np.ndarray:
+    """Node indices of a single-node reference or, where allowed, of a named node set."""
+    check_node(body, node, key, allow_sets)
+    if isinstance(node, str) and node not in ("first", "last"):
+        return node_sets(body)[node]
     return np.array([resolve_node(body, node, key)])
 
 

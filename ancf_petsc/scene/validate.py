@@ -14,7 +14,7 @@ import copy
 import difflib
 
 from .errors import SceneError
-from .nodes import body_dim, coordinate_offsets, resolve_nodes
+from .nodes import body_dim, check_node, coordinate_offsets
 from .schema import CONSTRAINED_METHODS, JOINT_TYPES, SECTIONS
 from .kinds import IDENT, STRING, type_name
 from .spec import OPTIONAL, REQUIRED, Computed, Field, Section, Table
@@ -334,7 +334,7 @@ def _references(sec: Section, root: dict) -> None:
                                       f"(defined: {defined})")
             if f.node_of is not None:
                 owner = root[refs[f.node_of]][entry[f.node_of]]
-                resolve_nodes(owner, value, key, allow_sets=f.node_set)
+                check_node(owner, value, key, allow_sets=f.node_set)
             if f.unique:
                 first = seen.setdefault(f.key, {}).setdefault(value, path)
                 if first != path:

@@ -11,7 +11,7 @@ import pytest
 from petsc4py import PETSc
 
 from ancf_petsc.cli import main
-from ancf_petsc.io.results import ProbeRecorder
+from ancf_petsc.io.recorder import ProbeRecorder
 from ancf_petsc.model import midpoint_deformation
 from ancf_petsc.scene import SceneError, parse_scene
 from ancf_petsc.scene.builder import build_model

@@ -1,0 +1,91 @@
+"""The observer of a run: probe values into the result stream, progress, and clean stops.
+
+Every integrator calls ``observer(t, x, v)`` on every rank at t = 0 and after every accepted
+step. :class:`ProbeRecorder` evaluates the probes there (collective: every rank), keeps every
+``every``-th row and the last one, hands the rows to the :class:`~.stream.ResultStream` on
+rank 0, draws the progress bar and asks :class:`~.interrupt.StopRequests` whether all ranks
+must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .results import probe_attributes
+
+
+class ProbeRecorder:
+    """Observer recording probe values every ``every`` accepted steps (and the last).
+
+    ``stream`` is the run's :class:`~.stream.ResultStream` on rank 0; without one the rows
+    are kept in memory (:meth:`arrays`) unless ``memory`` is False (the other ranks of a
+    run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks).
+    """
+
+    def __init__(self, model, every: int = 1, progress=None, stream=None, stop=None,
+                 memory: bool = True):
+        self.model, self.every, self.progress = model, max(1, int(every)), progress
+        self.stream, self.stop = stream, stop
+        self.probes = list(model.probes)
+        self.calls = 0                 # observer calls: t = 0 and every accepted step
+        self.t_first = self.t_last = None
+        self.recorded = 0              # rows recorded
+        self._last = None              # (t, values) of an observed state not yet recorded
+        self._memory = ([], []) if stream is None and memory else None
+        if stream is not None:
+            stream.add_series("time")
+            for p in self.probes:
+                stream.add_series(f"probes/{p.name}", len(p.columns), probe_attributes(p))
+
+    def __call__(self, t, x, v=None):
+        keep = self.calls % self.every == 0
+        self.calls += 1
+        vals = self.model.probe_values(x)       # collective: every rank calls it
+        if self.t_first is None:
+            self.t_first = t
+        self.t_last = t
+        if keep:
+            self._record(t, vals)
+            self._last = None
+        else:
+            self._last = (t, vals)
+        if self.progress is not None:
+            self.progress(t)
+        if self.stop is not None:
+            self.stop.check()                   # collective; may raise RunInterrupted
+
+    def _record(self, t, vals):
+        self.recorded += 1
+        if self._memory is not None:
+            self._memory[0].append(t)
+            self._memory[1].append(vals)
+            return
+        if self.stream is None or (self.stop is not None and self.stop.failure):
+            return
+        row = {"time": t}
+        for k, p in enumerate(self.probes):
+            row[f"probes/{p.name}"] = vals[k, : len(p.columns)]
+        try:
+            self.stream.append(row)
+        except OSError as exc:                  # e.g. the disk is full: stop every rank
+            if self.stop is None:
+                raise
+            self.stop.fail(f"writing {self.stream.path} failed: {exc}")
+
+    def finish(self):
+        """Record the last observed state if it was not (``every`` > 1)."""
+        if self._last is not None:
+            self._record(*self._last)
+            self._last = None
+
+    @property
+    def steps_accepted(self) -> int:
+        """Accepted steps observed (the observer is also called at t = 0)."""
+        return max(0, self.calls - 1)
+
+    def arrays(self) -> tuple[np.ndarray, dict]:
+        """In-memory recording (no stream): times (nt) and {probe: (nt, len(columns))}."""
+        t = np.asarray(self._memory[0])
+        width = max((len(p.columns) for p in self.probes), default=0)
+        v = np.asarray(self._memory[1], dtype=float).reshape(len(t), len(self.probes), width)
+        return t, {p.name: v[:, k, : len(p.columns)] for k, p in enumerate(self.probes)}
