@@ -6,8 +6,10 @@
 
 Arguments that start with a single dash and are not ours (``-log_view``,
 ``-ancf_snes_monitor``, ...) go to PETSc's options database; the integrators use the options
-prefix ``ancf_``. Exit status: 0 success, 1 failed run, 2 bad input (nothing was computed and
-no result file was touched).
+prefix ``ancf_``. Exit status: 0 success; 1 failed run; 2 bad input (the scene, its size, the
+command line or the output path: nothing was computed and no result file was touched);
+128 + N stopped by signal N (130 SIGINT, 143 SIGTERM). A failed or stopped run keeps its
+partial result ``<out stem>.partial.h5`` (``complete = false``, ``reason``; :mod:`.io.stream`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 
 import numpy as np
@@ -58,7 +61,7 @@ def _fail(msg: str, status: int) -> int:
     return status
 
 
-def _prepare(args, petsc_args, default_out, side_files=lambda out: ()):
+def _prepare(args, petsc_args, default_out, side_files=lambda out: (), modal=False):
     """Validate the scene; start PETSc; check the scene's size (memory, index range) and the
     output path before any work.
 
@@ -77,7 +80,8 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out: ()):
     petsc4py.init([sys.argv[0]] + petsc_args)
     from petsc4py import PETSc
 
-    problem = check_memory(scene, _world(), index_bits=8 * np.dtype(PETSc.IntType).itemsize)
+    problem = check_memory(scene, _world(), index_bits=8 * np.dtype(PETSc.IntType).itemsize,
+                           modal=modal)
     if problem:
         return _fail(problem, 2)
     out = args.out or default_out(scene)
@@ -105,7 +109,7 @@ def run(args, petsc_args) -> int:
     comm = PETSc.COMM_WORLD
     model = build_model(scene, comm)
     integ = make_integrator(model, scene.data["integrator"])
-    stream = _open_stream(out, scene, integ)
+    stream = _open_stream(args, out, scene, integ)
     if isinstance(stream, int):
         return stream
     try:
@@ -116,14 +120,15 @@ def run(args, petsc_args) -> int:
         raise
 
 
-def _open_stream(out, scene, integ):
+def _open_stream(args, out, scene, integ):
     """The run's partial file (rank 0; None elsewhere) or exit status 2 on every rank."""
     from .io.stream import ResultStream
 
     stream, problem = None, None
     if _rank() == 0:
         try:
-            stream = ResultStream(out, scene, step_log=lambda: getattr(integ, "step_log", None))
+            stream = ResultStream(out, scene, step_log=lambda: getattr(integ, "step_log", None),
+                                  command=args.command_line)
         except OSError as exc:
             problem = f"cannot create the partial result file beside {out!r}: {exc} " \
                       "(is another run writing it?)"
@@ -198,7 +203,8 @@ def modes(args, petsc_args) -> int:
     if args.modes < 1:
         return _fail(f"--modes must be >= 1 (got {args.modes})", 2)
     prepared = _prepare(args, petsc_args,
-                        lambda s: os.path.splitext(s.data["output"]["file"])[0] + "_modes.h5")
+                        lambda s: os.path.splitext(s.data["output"]["file"])[0] + "_modes.h5",
+                        modal=True)
     if isinstance(prepared, int):
         return prepared
     scene, out = prepared
@@ -239,7 +245,7 @@ def modes(args, petsc_args) -> int:
                 print(f"{k + 1:>4} {f:>14.6g} {z:>10.3g} {c:>14.3f}")
         ds = {f"modes/{k}": (np.asarray(res[k]), {}) for k in
               ("omega", "frequency_hz", "damping_ratio", "cross_section_fraction", "shapes")}
-        write_hdf5(out, ds, summary, scene)
+        write_hdf5(out, ds, summary, scene, command=args.command_line)
         print(json.dumps(summary), flush=True)
     return 0
 
@@ -265,6 +271,7 @@ def main(argv=None) -> int:
 def _main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args, rest = _parser().parse_known_args(argv)
+    args.command_line = shlex.join(["ancf-petsc"] + argv)
     bad = [a for a in rest if a.startswith("--")]
     if bad or (rest and not rest[0].startswith("-")):
         _parser().error(f"unrecognized arguments: {' '.join(bad or rest[:1])}")

@@ -16,21 +16,23 @@ from __future__ import annotations
 import datetime
 import json
 import os
+import shlex
 import sys
 import tempfile
 
 import numpy as np
 
 
-def provenance_attributes(scene) -> dict:
-    """How a result was made: scene text (with the overrides), source, command, versions."""
+def provenance_attributes(scene, command: str | None = None) -> dict:
+    """How a result was made: scene text (with the overrides), source, command (default: this
+    process's), versions."""
     from petsc4py import PETSc
 
     from .. import __version__
 
     return {"scene_text": scene.text, "scene_source": str(scene.source),
             "scene_overrides": json.dumps(list(scene.overrides)),
-            "command": " ".join(sys.argv),
+            "command": command or shlex.join(sys.argv),
             "ancf_petsc_version": __version__,
             "petsc_version": ".".join(map(str, PETSc.Sys.getVersion())),
             "created": datetime.datetime.now(datetime.timezone.utc).isoformat()}
@@ -103,7 +105,8 @@ def check_output_path(path: str, *others: str) -> str | None:
     return None
 
 
-def write_hdf5(path: str, datasets: dict, summary: dict, scene, extra_attrs: dict | None = None):
+def write_hdf5(path: str, datasets: dict, summary: dict, scene, extra_attrs: dict | None = None,
+               command: str | None = None):
     """Datasets {name: (array, attrs)} plus the provenance attributes and ``complete = true``,
     written atomically (call on rank 0 only)."""
     import h5py
@@ -118,7 +121,7 @@ def write_hdf5(path: str, datasets: dict, summary: dict, scene, extra_attrs: dic
                 ds = f.create_dataset(name, data=np.asarray(arr))
                 write_attributes(ds, attrs)
             write_attributes(f, summary_attributes(summary))
-            write_attributes(f, provenance_attributes(scene))
+            write_attributes(f, provenance_attributes(scene, command))
             write_attributes(f, extra_attrs or {})
             f.attrs["complete"] = True
         os.replace(tmp, path)

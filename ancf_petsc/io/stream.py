@@ -71,17 +71,19 @@ class ResultStream:
 
     ``series`` are declared with :meth:`add_series`, rows given with :meth:`append`;
     ``step_log()`` (optional) returns the integrator's per-step record, a dict of equal-length
-    lists that grows during the run, streamed to ``/integrator/<key>``.
+    lists that grows during the run, streamed to ``/integrator/<key>``; ``command`` is the
+    command line recorded (default: this process's).
     """
 
     def __init__(self, out: str, scene, flush_rows: int = FLUSH_ROWS,
-                 flush_seconds: float = FLUSH_SECONDS, step_log=None, clock=time.monotonic):
+                 flush_seconds: float = FLUSH_SECONDS, step_log=None, clock=time.monotonic,
+                 command: str | None = None):
         import h5py
 
         self.out, self.path = out, partial_path(out)
         self.flush_rows, self.flush_seconds = max(1, int(flush_rows)), float(flush_seconds)
         self.step_log, self.clock = step_log, clock
-        provenance = provenance_attributes(scene)    # first: it may start PETSc and MPI,
+        provenance = provenance_attributes(scene, command)    # first: it may start PETSc and MPI,
         # whose daemon (a singleton's orted) must not inherit the open, HDF5-locked file
         os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
         self.file = h5py.File(self.path, "w")

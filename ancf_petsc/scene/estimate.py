@@ -3,46 +3,49 @@
 Per rank of R ranks (elements split evenly over the ranks, the mesh description on every
 rank, DESIGN §2):
 
-    M = M_base + M_mesh + M_elements / R + M_factor / R
+    M = M_base + M_mesh + κ_R M_elements / R + φ_R M_factor / R
 
-- ``M_base``: the interpreter with numpy, numba, PETSc, MPI and the compiled kernels.
-- ``M_mesh`` (on every rank): reference coordinates, numbering and ownership arrays,
-  :data:`BYTES_PER_COORDINATE` per coordinate and :data:`BYTES_PER_CONNECTIVITY` per
-  element node.
-- ``M_elements``: per element, the element-matrix (COO) arrays -- the tangent and mass values,
-  the tangent buffer of every term, PETSc's COO maps of the mass and tangent matrices --
-  :data:`BYTES_PER_COO_ENTRY` for each of the n_dof² entries and
-  :data:`BYTES_PER_TANGENT_BUFFER` more per term buffer, the CSR storage of the assembled
-  matrices :data:`BYTES_PER_NONZERO` per nonzero (the nodes' couplings), and the quadrature
-  data (``G`` and det J weights: n_q (n_shape·d + 1) doubles, :data:`QUADRATURE_FACTOR` of
-  them at the peak).
+- ``M_base`` (:data:`M_BASE`): the interpreter with numpy, numba, PETSc, MPI and the
+  compiled kernels.
+- ``M_mesh`` (on every rank): reference coordinates, initial rates, numbering and ownership
+  arrays, :data:`BYTES_PER_COORDINATE` per coordinate.
+- ``M_elements``: per element, the element-matrix (COO) arrays -- the tangent and mass
+  values and the tangent buffer of the internal forces, 3 × 8 bytes per entry of the
+  n_dof × n_dof element matrix, and 8 more per entry for every other term with a tangent
+  (damping: two, a follower pressure: one) --, the quadrature data (``G`` and det J
+  weights: n_q (n_shape·d + 1) doubles) and, per nonzero of the assembled matrices (the
+  couplings of the nodes), :data:`BYTES_PER_NONZERO` (CSR storage and COO maps of the mass
+  and tangent matrices, the solver's copies).
 - ``M_factor``: the sparse LU factors (MUMPS, the default solver of every method) of the
-  tangent or mass matrix, :data:`BYTES_PER_FACTOR_ENTRY` per entry; entries per coordinate of
-  a beam (a chain of nodes: a band) :data:`CHAIN_FILL` × the coordinates per node, of a plate
-  mesh (a surface: nested dissection, n log n) :data:`SURFACE_FILL` × log2(elements) × the
-  coordinates per node.
+  tangent or mass matrix, :data:`BYTES_PER_FACTOR_ENTRY` per entry plus
+  :data:`FACTOR_BYTES_PER_NONZERO`. Entries per node, in units of (coordinates per node)²:
+  :data:`CHAIN_FILL` for beams (a chain: a band), and ``S w^0.4`` for plate meshes, w the
+  nodes across the narrowest cut of the mesh (a rectangle: its shorter side; a closed
+  cylinder or tire: its circumference or twice its length), ``S`` = :data:`SURFACE_FILL`.
+- κ_R, φ_R (:data:`ELEMENTS_IMBALANCE`, :data:`FACTOR_IMBALANCE`; 1 on one rank): what the
+  ranks hold beyond 1/R (ghosts, off-process couplings, the factors' uneven split).
 
-The constants are fitted to the peak resident memory of real runs (``/usr/bin/time -v``;
-docs/notes.md lists the runs and the accuracy). Under MPI the ranks on one node share its
-memory: :func:`check_memory` compares the sum of their estimates with the node's memory.
+The constants are fitted to the peak resident memory of real runs (``/usr/bin/time -v``,
+MUMPS's INFOG(16) and INFOG(20)); ``python scripts/calibrate_estimate.py`` reruns them and
+docs/notes.md states the accuracy. Under MPI the ranks on one node share its memory:
+:func:`check_memory` compares the sum of their estimates with the node's memory.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
-M_BASE = 230e6
-BYTES_PER_COORDINATE = 80.0
-BYTES_PER_CONNECTIVITY = 32.0
-BYTES_PER_COO_ENTRY = 40.0
-BYTES_PER_TANGENT_BUFFER = 8.0
-BYTES_PER_NONZERO = 40.0
-QUADRATURE_FACTOR = 1.0
-BYTES_PER_FACTOR_ENTRY = 16.0
+M_BASE = 226e6                  # a 10-element beam3d run: 215 MiB
+BYTES_PER_COORDINATE = 48.0
+BYTES_PER_NONZERO = 73.5
+BYTES_PER_FACTOR_ENTRY = 9.3
+FACTOR_BYTES_PER_NONZERO = 14.9
+MODAL_DENSE_MATRICES = 6      # modes: K, J1 and M dense on rank 0, and eigh's two copies
 CHAIN_FILL = 5.0
-SURFACE_FILL = 5.0
+SURFACE_FILL = {"rectangle": 9.6, "cylinder": 10.5, "tire": 10.5}
+ELEMENTS_IMBALANCE = 1.2        # R = 2: 0.55-0.62 of one rank's element memory per rank
+FACTOR_IMBALANCE = 1.25         # R = 2: MUMPS's INFOG(16) 0.54-0.63 of one rank's
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,7 @@ class Estimate:
     elements: int
     coordinates: int
     ranks: int
+    largest: tuple = ("", 0)     # (name, elements) of the body with the largest share
 
     @property
     def per_rank(self) -> float:
@@ -110,34 +114,54 @@ def _damped(material: dict) -> bool:
     return False
 
 
-def estimate(data: dict, ranks: int) -> Estimate:
-    """The peak memory per rank of the run of validated scene ``data`` on ``ranks`` ranks."""
+def narrowest_cut(b: dict) -> int:
+    """Nodes across the narrowest cut of a plate mesh (the separator that bounds the fill)."""
+    n1, n2 = b["divisions"]
+    if b["mesh"] == "rectangle":
+        return min(n1, n2) + 1
+    return min(n1, 2 * (n2 + 1))                # closed around: n1 node columns, n2 + 1 rows
+
+
+def estimate(data: dict, ranks: int, modal: bool = False) -> Estimate:
+    """The peak memory per rank of the run of validated scene ``data`` on ``ranks`` ranks;
+    ``modal``: of ``ancf-petsc modes`` (dense matrices of all coordinates on rank 0, counted
+    in ``parts["modal"]``, not in the other ranks' share)."""
     mesh = elements = factor = 0.0
     n_el_total = n_coord = 0
+    shares = {}
+    kappa, phi = (ELEMENTS_IMBALANCE, FACTOR_IMBALANCE) if ranks > 1 else (1.0, 1.0)
     pressure = {ld["body"] for ld in data.get("loads", []) if ld["type"] == "pressure"}
     for name, b in data["bodies"].items():
         n_el, n_nodes = body_size(b)
         fam = FAMILIES.get(b["element"])
         cpn = fam.coordinates_per_node if fam else (len(b["position"]) + 1) * len(b["position"])
         n_coord += n_nodes * cpn
-        mesh += n_nodes * cpn * BYTES_PER_COORDINATE
-        if fam is None:
-            continue
-        n_el_total += n_el
-        mesh += n_el * fam.nodes_per_element * BYTES_PER_CONNECTIVITY
-        coo = fam.element_dofs ** 2
-        buffers = 1 + 2 * _damped(data["materials"][b["material"]]) + (name in pressure)
-        nq = math.prod(b["quadrature"])
-        per_element = (coo * (BYTES_PER_COO_ENTRY + buffers * BYTES_PER_TANGENT_BUFFER)
-                       + QUADRATURE_FACTOR * 8.0 * nq * (fam.shape_functions * fam.dim + 1)
-                       + (name in pressure) * 8.0 * 3 * 25 * fam.shape_functions)
-        nonzeros = n_nodes * fam.couplings * cpn * cpn
-        elements += math.ceil(n_el / ranks) * per_element + nonzeros / ranks * BYTES_PER_NONZERO
-        fill = (CHAIN_FILL if fam.topology == "chain"
-                else SURFACE_FILL * max(1.0, math.log2(max(n_el, 2))))
-        factor += n_nodes * cpn * cpn * fill * BYTES_PER_FACTOR_ENTRY
-    parts = {"base": M_BASE, "mesh": mesh, "elements": elements, "factorization": factor / ranks}
-    return Estimate(parts, n_el_total, n_coord, ranks)
+        body_mesh = n_nodes * cpn * BYTES_PER_COORDINATE
+        body_el = body_factor = 0.0
+        if fam is not None:
+            n_el_total += n_el
+            coo = fam.element_dofs ** 2
+            tangents = 2 * _damped(data["materials"][b["material"]]) + (name in pressure)
+            nq = math.prod(b["quadrature"])
+            per_element = (8.0 * coo * (3 + tangents)
+                           + 8.0 * nq * (fam.shape_functions * fam.dim + 1)
+                           + (name in pressure) * 8.0 * 3 * 25 * fam.shape_functions)
+            nonzeros = n_nodes * fam.couplings * cpn * cpn
+            body_el = n_el * per_element + nonzeros * BYTES_PER_NONZERO
+            fill = (CHAIN_FILL if fam.topology == "chain"
+                    else SURFACE_FILL[b["mesh"]] * narrowest_cut(b) ** 0.4)
+            body_factor = (n_nodes * cpn * cpn * fill * BYTES_PER_FACTOR_ENTRY
+                           + nonzeros * FACTOR_BYTES_PER_NONZERO)
+        mesh += body_mesh
+        elements += body_el
+        factor += body_factor
+        shares[name] = (body_mesh + (kappa * body_el + phi * body_factor) / ranks, n_el)
+    parts = {"base": M_BASE, "mesh": mesh, "elements": kappa * elements / ranks,
+             "factorization": phi * factor / ranks}
+    if modal:
+        parts["modal"] = MODAL_DENSE_MATRICES * 8.0 * float(n_coord) ** 2
+    name = max(shares, key=lambda k: shares[k][0])
+    return Estimate(parts, n_el_total, n_coord, ranks, (name, shares[name][1]))
 
 
 def machine_memory() -> tuple[float | None, float | None]:
@@ -171,31 +195,39 @@ def format_bytes(n: float) -> str:
     return f"{n:.1f} EiB"
 
 
-def check_memory(scene, comm, index_bits: int = 32, stream=None) -> str | None:
+def check_memory(scene, comm, index_bits: int = 32, stream=None, modal: bool = False
+                 ) -> str | None:
     """Why the scene cannot run here (its size), or None. Collective over the mpi4py
     communicator ``comm``: the ranks on one node add up their estimates; the message is the
     same on every rank. Refused: an estimate above the node's memory, or more coordinates than
     PETSc's ``index_bits``-bit indices number. A run that fits the node but not the memory
-    available now is only warned about (on ``stream``, rank 0)."""
+    available now is only warned about (on ``stream``, rank 0). ``modal``: for
+    ``ancf-petsc modes`` (:func:`estimate`)."""
     import sys
 
     from mpi4py import MPI
 
-    est = estimate(scene.data, comm.size)
-    size = f"{est.elements:.3g} elements, {est.coordinates:.3g} coordinates"
+    est = estimate(scene.data, comm.size, modal)
+    mine = est.per_rank - (est.parts.get("modal", 0.0) if comm.rank else 0.0)
+    body, n_el = est.largest
+    size = (f"'bodies.{body}' has {n_el:.3g} elements; {est.coordinates:.3g} coordinates in "
+            "all")
     total, avail = machine_memory()
     here = on_node = None
     if total is not None:
         node = comm.Split_type(MPI.COMM_TYPE_SHARED)
-        here, on_node = node.allreduce(est.per_rank), node.size
+        here, on_node = node.allreduce(mine), node.size
         node.Free()
         too_big = comm.allreduce(here > total, op=MPI.LOR)
     per_rank = (f" ({format_bytes(est.per_rank)} per rank on {comm.size} ranks, {on_node} on "
                 f"this node)" if comm.size > 1 and on_node else "")
     problems = []
     if total is not None and too_big:
-        problems.append(f"it needs an estimated {format_bytes(here)} of memory{per_rank}, but "
-                        f"the node has {format_bytes(total)}")
+        dense = (f", {format_bytes(est.parts['modal'])} of it for the dense modal analysis on "
+                 f"rank 0 ({MODAL_DENSE_MATRICES} matrices of {est.coordinates}² doubles)"
+                 if modal else "")
+        problems.append(f"it needs an estimated {format_bytes(here)} of memory{per_rank}{dense}, "
+                        f"but the node has {format_bytes(total)}")
     max_index = 2 ** (index_bits - 1) - 1
     if est.coordinates > max_index:
         problems.append(f"its coordinates exceed the {index_bits}-bit indices of this PETSc "
