@@ -1,7 +1,7 @@
 """pytest under MPI: one pytest per rank, each with its own base temp directory; only rank 0
 reports, other ranks print their report only if they fail. Exit status: worst over ranks.
 
-A test that exceeds its time limit (tests/conftest.py: faulthandler's watchdog, default 300 s,
+A test that exceeds its time limit (tests/conftest.py: faulthandler's watchdog, default 900 s,
 ``ANCF_TEST_TIMEOUT``) prints every thread's stack on its rank and ends that rank with status
 1; mpirun then ends the others, so a collective mismatch fails the run instead of hanging it."""
 

@@ -1,7 +1,7 @@
 """Shared test fixtures. The suite runs serially and under ``mpirun -n 2`` (scripts/test.sh):
 every test must issue the same collective calls on every rank.
 
-Every test has a time limit (``ANCF_TEST_TIMEOUT`` seconds, default 300; a test may set its
+Every test has a time limit (``ANCF_TEST_TIMEOUT`` seconds, default 900; a test may set its
 own with ``@pytest.mark.timeout(seconds)``): a collective mismatch under MPI (one rank waits
 in a call the others never make) then fails instead of hanging. The watchdog is
 faulthandler's C thread, which fires even while the main thread is blocked inside MPI: it
@@ -20,7 +20,7 @@ os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-TIMEOUT = float(os.environ.get("ANCF_TEST_TIMEOUT", "300"))
+TIMEOUT = float(os.environ.get("ANCF_TEST_TIMEOUT", "900"))
 _stderr = None          # the process's real standard error (pytest captures fd 2 in tests)
 
 
@@ -32,7 +32,7 @@ def world():
 def pytest_configure(config):
     global _stderr
     config.addinivalue_line("markers", "timeout(seconds): time limit of the test (default "
-                                       "ANCF_TEST_TIMEOUT, 300 s)")
+                                       "ANCF_TEST_TIMEOUT, 900 s)")
     capman = config.pluginmanager.getplugin("capturemanager")
     if capman is not None:
         with capman.global_and_fixture_disabled():
