@@ -6,7 +6,11 @@ rank only, at the first step past a given time, so the stop step is known: under
 
 import json
 import os
+import shutil
 import signal
+import subprocess
+import sys
+import time
 
 import h5py
 import numpy as np
@@ -18,7 +22,7 @@ from ancf_petsc.io.progress import Progress
 from ancf_petsc.io.results import write_hdf5
 from ancf_petsc.io.stream import partial_path
 from ancf_petsc.scene import load_scene
-from conftest import example, world
+from conftest import ROOT, example, world
 
 PENDULUM = ["--set", "materials.steel.young=2e6"]
 CASES = {     # method: (scene, overrides, stop the run at the first step past this time)
@@ -154,3 +158,31 @@ def test_a_bug_is_raised_and_recorded_in_the_partial_file(shared_tmp, capsys, mo
         main(["run", str(example("cantilever_static.toml")), "--out", str(out), "--quiet"])
     t, _, attrs = read_partial(out)
     assert attrs["reason"] == "internal error: ValueError: boom" and len(t) == 3
+
+
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun -n 2")
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="needs mpirun")
+def test_sigterm_to_mpirun_stops_both_ranks_and_marks_the_partial_file(tmp_path):
+    """The real thing: mpirun forwards SIGTERM to every rank (and SIGKILLs them 1 s later)."""
+    out = tmp_path / "dyn.h5"
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_COMM_WORLD", "PMIX_"))}
+    env.update(PYTHONPATH=str(ROOT), OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
+    proc = subprocess.Popen(["mpirun", "-n", "2", sys.executable, "-m", "ancf_petsc", "run",
+                             str(example("cantilever_dynamic.toml")), "--out", str(out),
+                             "--quiet", "--set", "integrator.t_end=100"], env=env, cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial, t0 = partial_path(str(out)), time.monotonic()
+    try:
+        while not os.path.exists(partial) or time.monotonic() - t0 < 1.0:
+            assert proc.poll() is None and time.monotonic() - t0 < 300
+            time.sleep(0.2)
+        time.sleep(3.0)                       # steps are being made
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and "Traceback" not in stderr
+    with h5py.File(partial, "r") as f:
+        t, attrs = f["time"][:], dict(f.attrs)
+    assert attrs["complete"] == False and attrs["reason"].startswith("interrupted by SIGTERM")  # noqa: E712
+    assert len(t) > 1 and np.all(np.diff(t) > 0) and not out.exists()
