@@ -63,7 +63,6 @@ from numba import njit
 from petsc4py import PETSc
 
 from ..assembly.constraint_set import ConstraintSet
-from ..constraints.base import AffineConstraint, BilinearConstraint, ConstraintStack
 
 INT = PETSc.IntType
 EPS = float(np.finfo(float).eps)
@@ -73,22 +72,13 @@ __all__ = ["MotionEquations", "Index3Equations", "constraint_hessians", "hessian
 
 
 def constraint_hessians(c) -> list:
-    """[(row, ∂²C_row/∂qs²)] of one constraint over its sub-vector qs: none for an affine
-    constraint, the constant P_rᵀR_r + R_rᵀP_r for a bilinear one (constraints/base.py)."""
-    if isinstance(c, ConstraintStack):
-        out, o = [], 0
-        for p in c.parts:
-            out += [(o + r, H) for r, H in constraint_hessians(p)]
-            o += p.n_eq
-        return out
-    if isinstance(c, BilinearConstraint):
-        H = np.einsum("kdi,kdj->kij", c.P, c.R)
-        H = H + H.transpose(0, 2, 1)
-        return [(r, H[r]) for r in range(c.n_eq)]
-    if isinstance(c, AffineConstraint):
-        return []
-    raise TypeError(f"ts_alpha: {c!r} is neither affine nor bilinear; its second derivative "
-                    "(needed by the Newton tangent) is not available in closed form")
+    """[(row, ∂²C_row/∂qs²)] of one constraint over its sub-vector qs (``Constraint.hessians``:
+    none for an affine constraint, constant P_rᵀR_r + R_rᵀP_r for a bilinear one)."""
+    try:
+        return c.hessians()
+    except NotImplementedError as e:
+        raise TypeError(f"ts_alpha: {e}; the Newton tangent needs the second derivative of "
+                        "the constraint equations in closed form") from None
 
 
 def hessian_map(cs: ConstraintSet):

@@ -14,8 +14,7 @@ returns the consistent state (q, q̇, q̈, λ):
    condition number of the dependent block C_qd at the guess is estimated; if it exceeds
    ``cond_max``, or the Newton loop fails, the coordinates are **repartitioned** at the guess
    (``repartitions`` counts it; the independent values of the guess are kept). When the best
-   partition is the current one, nothing changes (not counted), and the next check waits
-   until the condition has doubled.
+   partition is the current one, nothing changes and nothing is counted.
 2. **Newton on eq. 18** for the dependent coordinates, C_qd Δq_d = −C with the independent
    coordinates fixed; converged when ‖C‖∞ ≤ tol·max(1, ‖q‖∞).
 3. **Eq. 19** for the velocities: C_qd q̇_d = −C_t − C_qi q̇_i at the converged q.
@@ -56,10 +55,6 @@ from .replicated_algebra import ReplicatedAlgebra, SingularBlock
 from .solvers import DirectSolver
 
 __all__ = ["TLISMNICore", "ConsistentState", "TLISMNIError", "condition_1norm"]
-
-HYSTERESIS = 2.0
-"""When the best partition is the current one, the next check waits until its condition
-estimate has grown by this factor."""
 
 
 class TLISMNIError(RuntimeError):
@@ -201,11 +196,9 @@ class TLISMNICore:
             self._acc_algebra.set_partition(mask)
         self._constant = None
 
-    def _partition(self, unless_cond=None):
+    def _partition(self, keep_same=False):
         """Partition at the current C_q values (collective); returns the condition estimate.
-        ``unless_cond`` (the current partition's condition estimate): when the best partition
-        is the current one, keep it, return None, and check again only once the condition
-        has grown HYSTERESIS times."""
+        With ``keep_same``, a best partition equal to the current one is kept (returns None)."""
         A = self.cs.gather_cq_dense(root=0)
         msg = None
         if self.rank == 0:
@@ -228,15 +221,14 @@ class TLISMNICore:
         msg = self.comm.tompi4py().bcast(msg, root=0)
         if msg[0] != "ok":
             raise TLISMNIError(f"coordinate partitioning failed: {msg[1]}")
-        if unless_cond is not None and np.array_equal(msg[1], self.dependent):
-            # the best partition is this one: nothing to change, and no QR at every call
-            # (the flexible slider crank's best partition sits at cond 4.3-5.04 against
-            # cond_max = 5: it "repartitioned" at every call, 612 times in 0.05 s)
-            self._cond_limit = HYSTERESIS * unless_cond
+        if keep_same and np.array_equal(msg[1], self.dependent):
+            # the best partition is this one: nothing to change (the flexible slider crank's
+            # best partition sits at cond 4.3-5.04 against cond_max = 5: it was rebuilt and
+            # counted at every call, 612 times in 0.05 s). The QR is repeated at the next
+            # check above cond_max, so a better partition is adopted as soon as there is one.
             return None
         self._set_partition(msg[1])
         self.cond = float(msg[2])
-        self._cond_limit = self.cond_max
         return self.cond
 
     def repartition(self, t, q):
@@ -288,7 +280,7 @@ class TLISMNICore:
         if self.check_condition and self.m:
             self.cs.update_cq(t, self.cs.gather(q_guess))
             self.cond = self.condition()
-            if not self.cond <= self._cond_limit and self._partition(self.cond) is not None:
+            if not self.cond <= self.cond_max and self._partition(keep_same=True) is not None:
                 self.repartitions += 1
                 rep += 1
         scale = max(1.0, self.coll.max(float(np.abs(q_guess.getArray(readonly=True)).max(initial=0.0))))
@@ -362,8 +354,8 @@ class TLISMNICore:
                     and self._acc_algebra is self.algebra
                     and isinstance(self.algebra, ReplicatedAlgebra)):
                 return None
-            if (self.check_condition and not self.condition() <= self._cond_limit
-                    and self._partition(self.condition()) is not None):
+            if (self.check_condition and not self.condition() <= self.cond_max
+                    and self._partition(keep_same=True) is not None):
                 self.repartitions += 1
             from .constant_constraints import ConstantConstraints
             try:
