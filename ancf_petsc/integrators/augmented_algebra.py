@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
+from .partitioning import condition_1norm
 from .replicated_algebra import SingularBlock
 from .solvers import DirectSolver
 
@@ -125,8 +126,6 @@ class AugmentedAlgebra:
     # ------------------------------------------------------------------ eqs. 18, 19
     def condition(self) -> float:
         """1-norm condition estimate of C_qd (dense on rank 0, from the gathered block)."""
-        from .tlismni_core import condition_1norm
-
         cs = self.cs
         i, j, v = cs.cq_triples()
         keep = self._dep_mask[j] if j.size else np.zeros(0, bool)

@@ -24,6 +24,8 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
+
 __all__ = ["ConstantConstraints", "positions_velocities", "accelerations"]
 
 

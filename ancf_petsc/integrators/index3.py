@@ -62,6 +62,7 @@ import scipy.sparse
 from numba import njit
 from petsc4py import PETSc
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 from ..assembly.constraint_set import ConstraintSet
 
 INT = PETSc.IntType

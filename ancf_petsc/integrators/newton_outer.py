@@ -49,7 +49,11 @@ INT = PETSc.IntType
 REFRESH_RATIO = 0.25
 """Refresh the Newton matrix when ‖g‖ did not drop at least by this factor."""
 
-__all__ = ["OuterNewton", "acceleration_row_terms", "linearized_acceleration_rows"]
+__all__ = ["FUNCTIONAL_HINT", "OuterNewton", "acceleration_row_terms", "linearized_acceleration_rows"]
+
+FUNCTIONAL_HINT = ("; the functional iteration converges only for steps h below about "
+                   "1/omega_max: take a smaller dt, or outer = \"newton\" (not bounded)")
+"""Appended to a functional outer loop's failure: the usual cause and the two fixes."""
 
 
 def linearized_acceleration_rows(c, qs, qsdot, accs, t, e_v, e_q) -> np.ndarray:

@@ -58,6 +58,7 @@ import numpy as np
 
 from .adams_weights import bashforth, moulton
 from .base import IntegrationError, Integrator, RunStats
+from .newton_outer import FUNCTIONAL_HINT
 from .state_space import TLISMNIStateSpace
 from .step_control import StepController, first_step
 from .stiffness import StiffnessDetector
@@ -213,7 +214,8 @@ class TLISMNIAdams(Integrator):
                     raise _Rejected(f"outer Newton: {exc}", 0.5) from None
         if not converged:
             raise _Rejected(f"outer loop did not converge in n_it = {s.n_it} iterations "
-                            f"(last change {change:.3e} > outer_tol {outer_tol:.3g})", 0.5)
+                            f"(last change {change:.3e} > outer_tol {outer_tol:.3g})"
+                            + ("" if newton is not None else FUNCTIONAL_HINT), 0.5)
         err = ss.weighted_norm(y_k - y_pr, y_k, mask)
         return y_k, f_k, err, k, p
 

@@ -41,17 +41,16 @@ Sign convention: M q̈ + C_qᵀ λ = Q, so the generalized constraint force on t
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from petsc4py import PETSc
 
 from ..assembly.constraint_set import ConstraintSet
 from .augmented_algebra import AugmentedAlgebra
 from .collectives import Collectives
 from .replicated_algebra import ReplicatedAlgebra, SingularBlock
+from .partitioning import best_partition, condition_1norm
 from .solvers import DirectSolver
 
 __all__ = ["TLISMNICore", "ConsistentState", "TLISMNIError", "condition_1norm"]
@@ -74,20 +73,6 @@ class ConsistentState:
     repartitioned: int      # repartitions during this call
     C_norm: float           # ‖C‖∞ at the returned q
     cond: float             # condition estimate of C_qd at the guess (1-norm)
-
-
-def condition_1norm(B):
-    """1-norm condition estimate of a square dense matrix (inf if singular)."""
-    if B.shape[0] == 0:
-        return 1.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        lu, _ = scipy.linalg.lu_factor(B, check_finite=False)
-    if not np.all(np.isfinite(lu)) or np.any(np.diag(lu) == 0.0):
-        return np.inf
-    anorm = np.abs(B).sum(axis=0).max()
-    rcond, info = scipy.linalg.lapack.dgecon(lu, anorm, norm="1")
-    return np.inf if (info != 0 or rcond <= 0.0) else 1.0 / rcond
 
 
 class TLISMNICore:
@@ -203,18 +188,7 @@ class TLISMNICore:
         msg = None
         if self.rank == 0:
             try:
-                if self.m == 0:
-                    dep, cond = np.zeros(0, np.int64), 1.0
-                else:
-                    nat = np.argsort(self.cs.free_coord)          # columns by coordinate id
-                    R, P = scipy.linalg.qr(A[:, nat], mode="r", pivoting=True)
-                    piv = np.abs(np.diag(R))
-                    rank = int(np.sum(piv > self.rank_tol * max(piv[0], np.finfo(float).tiny)))
-                    if rank < self.m:
-                        raise TLISMNIError(f"constraint Jacobian has rank {rank} < m = {self.m} "
-                                           "(redundant or conflicting constraints)")
-                    dep = np.sort(nat[P[:self.m]])
-                    cond = condition_1norm(A[:, dep])
+                dep, cond = best_partition(A, self.cs.free_coord, self.m, self.rank_tol)
                 msg = ("ok", dep, cond)
             except Exception as exc:           # noqa: BLE001 - re-raised on every rank
                 msg = ("error", repr(exc), None)

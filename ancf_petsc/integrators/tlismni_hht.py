@@ -96,6 +96,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base import IntegrationError, Integrator, RunStats
+from .newton_outer import FUNCTIONAL_HINT
 from .step_control import StepController, grid_steps, trial_step
 
 __all__ = ["TLISMNIHHT", "hht_parameters", "newmark_update", "hht_acceleration", "hht_step",
@@ -173,7 +174,8 @@ def hht_step(q, v, a, acc, h, alpha, evaluate, n_it, tol, reduce_max=_no_reduce,
         a_new = a_next if newton is None else a_new + newton(k, a_new - a_next, change)
     return StepResult(a_new, False, n_it, change,
                       f"outer loop (HHT accelerations) did not converge in n_it = {n_it} "
-                      f"iterations: last change {change:.3e} (outer_tol {tol:g})")
+                      f"iterations: last change {change:.3e} (outer_tol {tol:g})"
+                      + ("" if newton is not None else FUNCTIONAL_HINT))
 
 
 # ------------------------------------------------------------------ the integrator

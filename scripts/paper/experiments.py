@@ -74,7 +74,7 @@ def method_table(ctx, method, t_end, scene, sets=(), ts_dt=None):
     return integrator("tlismni_hht", t_end, dt, alpha=-0.3), f"α = −0.3, dt = {dt:.2g} s"
 
 
-def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, mumps=False, methods=METHODS):
+def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, methods=METHODS):
     """Every method × every damping variant over ``t_end``: CPU (wall time of the
     integration), steps, force evaluations, and damped / undamped per method. Writes
     ``<name>.md`` and ``<name>.json``; returns (path, rows)."""
@@ -83,7 +83,7 @@ def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, mumps=False, meth
         for vname, (vscene, vsets) in variants.items():
             integ, desc = method_table(ctx, method, t_end, vscene, vsets, ts_dt)
             r = ctx.runner.run(f"{name}_{method}_{vname}", vscene,
-                               list(vsets) + [f"integrator={integ}"], mumps=mumps)
+                               list(vsets) + [f"integrator={integ}"])
             rows.append({"method": method, "variant": vname, "settings": desc,
                          **{k: r.get(k) for k in ("wall_time_s", "steps_accepted",
                                                   "steps_rejected", "force_evaluations",
@@ -247,7 +247,7 @@ def pendulum_moving_base(ctx):
 def tire(ctx):
     """§8.3 (Fig. 17, CPU damped vs undamped, mesh convergence)."""
     T = ctx.span("8.3_fig")
-    runs = {d: ctx.runner.run(f"p83_{d}", s, [f"integrator.t_end={T}"], mumps=True)
+    runs = {d: ctx.runner.run(f"p83_{d}", s, [f"integrator.t_end={T}"])
             for d, s in (("damped", "tire_pressurization"),
                          ("undamped", "tire_pressurization_undamped"))}
     conv_dir = ctx.out / "tire_convergence"
@@ -287,7 +287,7 @@ def tire(ctx):
         ctx, "cpu_8_3", "§8.3 tire pressurization: CPU undamped vs damped (μ = 1000 Pa s)",
         "tire_pressurization", {"undamped": ("tire_pressurization_undamped", ()),
                                 "damped": ("tire_pressurization", ())},
-        ctx.span("8.3_cpu"), 1e-4, mumps=True)
+        ctx.span("8.3_cpu"), 1e-4)
     claims["cpu_ratio_damped_undamped"] = _ratios(rows)
     return {"figures": figs, "tables": [table, str(conv_md)], "claims": claims}
 

@@ -14,12 +14,6 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 
-# MUMPS's default workspace is too small for the tire's augmented system with the rim's 288
-# attachment equations (FACTOR_OUTMEMORY at t = 0, issue 12 (a)); until the solvers size it
-# themselves the tire runs get a larger one on the command line (never in a scene).
-MUMPS_WORKSPACE = [f"-ancf_{p}mat_mumps_icntl_14" for p in ("", "tlismni_pos_", "tlismni_acc_")]
-
-
 def cli() -> list[str]:
     exe = pathlib.Path(sys.executable).with_name("ancf-petsc")
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "ancf_petsc"]
@@ -55,11 +49,11 @@ class Runner:
         self.timeout, self.log = timeout, log
         self.rows: list[dict] = []
 
-    def run(self, rid: str, scene: str, sets=(), petsc=(), mumps=False) -> dict:
+    def run(self, rid: str, scene: str, sets=(), petsc=()) -> dict:
         """``ancf-petsc run examples/<scene>.toml --out runs/<rid>.h5 --set ...``; returns
         the row (summary keys, ``output``, ``error`` or None, ``process_s``, ``command``)."""
         out = self.out / "runs" / f"{rid}.h5"
-        args = list(petsc) + [a for k in (MUMPS_WORKSPACE if mumps else ()) for a in (k, "200")]
+        args = list(petsc)
         cmd = cli() + ["run", str(EXAMPLES / f"{scene}.toml"), "--out", str(out), "--quiet"]
         for s in sets:
             cmd += ["--set", s]
