@@ -2,13 +2,15 @@
 """What one step of the time loop costs against its own physics (issue 10, "a lean time loop").
 
 On a scene (default: examples/planar_pendulum.toml, the §8.4 pendulum: 8 beam2d elements and
-a pin, at E = 2e11 Pa), after JIT warm-up, best of several repeats (serial):
+a pin, at E = 2e11 Pa), after JIT warm-up, best of several repeats (serial; process CPU time,
+so that other jobs on the machine do not count):
 
 * ``residual_us``: one model residual R(q, q̇, t) through PETSc (gather, kernels, assembly);
 * ``inner_loop_us``: one TLISMNI inner-loop evaluation (eqs. 18, 19, 17: a consistent
   q, q̇, q̈, λ from a guess), the evaluation every TLISMNI method makes per iterate;
-* ``ts_alpha_step_us``: wall time of a real fixed-step ts_alpha run divided by its Newton
-  iterations (``--t-end``, ``--dt``), i.e. the cost of one Newton step inside TS/SNES;
+* ``ts_alpha_step_us``: the marginal CPU time of a Newton iteration in a real fixed-step
+  ts_alpha run: (CPU over 2 t_end − CPU over t_end) / (their difference in Newton
+  iterations), so the one-time set-up cancels (``--t-end``, ``--dt``), i.e. the cost of one Newton step inside TS/SNES;
 * ``ts_alpha_floor_us``: the in-process floor of that Newton step: the same run's residuals,
   Jacobians and factorizations per Newton iteration, each timed by calling the physics and
   algebra directly: one model residual (as above), one tangent (the model's COO values
@@ -33,13 +35,18 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+CLOCK = time.process_time
+"""CPU time of this process: on a shared machine a process that is descheduled does not
+count the time others take (the benchmark is serial, single-threaded)."""
+
+
 def best_us(fn, calls, repeats):
     best = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(calls):
             fn()
-        best = min(best, (time.perf_counter() - t0) / calls)
+        best = min(best, (CLOCK() - t0) / calls)
     return best * 1e6
 
 
@@ -49,7 +56,7 @@ def main():
     ap.add_argument("--young", type=float, default=2e11, help="materials.*.young (Pa)")
     ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--t-end", type=float, default=0.02)
+    ap.add_argument("--t-end", type=float, default=0.05)
     ap.add_argument("--dt", type=float, default=1e-4)
     args = ap.parse_args()
 
@@ -86,15 +93,27 @@ def main():
     inner_us = best_us(inner, args.calls, args.repeats)
 
     # ---------------------------------------------------------------- a real ts_alpha run
-    best_run = None
-    for _ in range(max(1, args.repeats // 2)):
-        integ = make_integrator(model, scene.data["integrator"])
-        stats = integ.run()
-        if best_run is None or stats.wall_time_s < best_run.wall_time_s:
-            best_run = stats
-    st = best_run
-    per_newton = {"residuals": st.force_evaluations / st.newton_iterations,
-                  "jacobians": st.jacobian_evaluations / st.newton_iterations}
+    def best_run(t_end):
+        """(stats, CPU s) of the fastest of several ts_alpha runs over t_end."""
+        integ_data = dict(scene.data["integrator"], t_end=t_end)
+        best = None
+        for _ in range(max(1, args.repeats // 2)):
+            integ = make_integrator(model, integ_data)
+            t0 = CLOCK()
+            stats = integ.run()
+            cpu = CLOCK() - t0
+            if best is None or cpu < best[1]:
+                best = stats, cpu
+        return best
+
+    # the marginal cost: runs over t_end and 2 t_end, so that the set-up (consistent start,
+    # TS and solver creation, first symbolic factorization) cancels
+    (st1, cpu1), (st, cpu2) = best_run(args.t_end), best_run(2 * args.t_end)
+    newton_marginal = st.newton_iterations - st1.newton_iterations
+    run_cpu_s = cpu2 - cpu1
+    per_newton = {"residuals": (st.force_evaluations - st1.force_evaluations) / newton_marginal,
+                  "jacobians": (st.jacobian_evaluations - st1.jacobian_evaluations)
+                  / newton_marginal}
 
     # ---------------------------------------------------------------- the floor's pieces
     if not model.constraints:
@@ -130,7 +149,7 @@ def main():
     jac_us = best_us(jacobian, args.calls // 2, args.repeats)
     lu_us = best_us(factor_solve, args.calls // 2, args.repeats)
     floor = per_newton["residuals"] * fn_us + per_newton["jacobians"] * (jac_us + lu_us)
-    step_us = st.wall_time_s / st.newton_iterations * 1e6
+    step_us = run_cpu_s / newton_marginal * 1e6
     out = {"scene": args.scene, "young": args.young, "coordinates": core.n,
            "constraints": core.m, "residual_us": residual_us, "inner_loop_us": inner_us,
            "inner_over_residual": inner_us / residual_us,
