@@ -36,7 +36,8 @@ A run that fails (non-zero exit, timeout, non-finite probe, pin drifting more th
 is reported with its message and gets null; the script exits with status 1 if any did.
 Results: ``<out-dir>/pendulum_<method>_E<E>.h5`` per run, ``bench_pendulum.csv`` and
 ``bench_pendulum.json`` (every counter of every run, rewritten after each run); the last
-line of standard output is ``{E: {method: wall_time_s or null}}`` with E as "2e+11".
+line of standard output is ``{E: {method: cpu_time_s or null}}`` with E as "2e+11" (the
+process CPU time of the integration: other jobs on the machine do not count).
 
 Examples::
 
@@ -81,7 +82,7 @@ METHODS = {
                              "auto", None),
 }
 PAPER_METHODS = ("tlismni_adams", "tlismni_hht", "explicit_adams", "ts_alpha")
-COUNTERS = ("wall_time_s", "steps_accepted", "steps_rejected", "force_evaluations",
+COUNTERS = ("cpu_time_s", "wall_time_s", "steps_accepted", "steps_rejected", "force_evaluations",
             "jacobian_evaluations", "outer_iterations", "newton_iterations", "inner_loop_calls",
             "repartitions", "stiff_steps", "step_size_min", "step_size_max", "t_final")
 DERIVED = ("transverse_end", "max_abs_transverse", "axial_end", "max_abs_axial", "pin_drift",
@@ -232,7 +233,7 @@ def run_one(scene, material, probe, method, young, t_end, dt, out_dir, timeout) 
         row.update(probe_summary(out, probe))
     except (ValueError, OSError, KeyError) as exc:
         row["error"] = str(exc)
-        row["wall_time_s"] = None
+        row["wall_time_s"] = row["cpu_time_s"] = None
     return row
 
 
@@ -258,15 +259,15 @@ def report(rows, methods, youngs) -> dict:
           f" {'tip error':>10} {'transv. err':>11}")
     for r in rows:
         print(f"{e_key(r['young']):>8} {r['method']:<21} {fmt(r['dt'], '9.3g')} "
-              f"{fmt(r['wall_time_s'], '9.3f')} {fmt(r['steps_accepted'], '8d')} "
+              f"{fmt(r['cpu_time_s'], '9.3f')} {fmt(r['steps_accepted'], '8d')} "
               f"{fmt(r['steps_rejected'], '8d')} {fmt(r['force_evaluations'], '10d')} "
               f"{fmt(r['transverse_end'], '18.6e')} {fmt(r['max_abs_transverse'], '16.6e')}"
               f" {fmt(r.get('tip_error'), '10.2e')} {fmt(r.get('transverse_error'), '11.2e')}"
               + (f"  FAILED: {r['error']}" if r["error"] else ""))
     seconds = {e_key(y): {m: None for m in methods} for y in youngs}
     for r in rows:
-        seconds[e_key(r["young"])][r["method"]] = None if r["error"] else r["wall_time_s"]
-    print("\nCPU time [s] (wall_time_s of the integration, Fig. 22)")
+        seconds[e_key(r["young"])][r["method"]] = None if r["error"] else r["cpu_time_s"]
+    print("\nCPU time [s] (cpu_time_s of the integration, Fig. 22)")
     print(f"{'E [Pa]':>8} " + " ".join(f"{m:>15}" for m in methods))
     for y, cells in seconds.items():
         print(f"{y:>8} " + " ".join(f"{fmt(cells[m], '15.3f')}" for m in methods))

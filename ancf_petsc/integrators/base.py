@@ -35,6 +35,7 @@ class RunStats:
     method: str
     ranks: int
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0            # process CPU time of the integration (max over ranks)
     steps_accepted: int = 0
     steps_rejected: int = 0
     force_evaluations: int = 0
@@ -91,9 +92,9 @@ class Integrator(ABC):
         self.parameters = self.settings.as_dict()
 
     def run(self, observer=None) -> RunStats:
-        """Integrate; the wall time excludes the one-time JIT compilation (model.warm_up)."""
+        """Integrate; the wall and CPU times exclude the one-time JIT compilation (model.warm_up)."""
         self.model.warm_up()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
         observe = _StepSizes(observer or (lambda t, x, v=None: None))
         try:
@@ -107,6 +108,7 @@ class Integrator(ABC):
             stats.force_evaluations = self.model.residual_calls
             stats.jacobian_evaluations = self.model.jacobian_calls
             stats.wall_time_s = self.coll.max(time.perf_counter() - t0)
+            stats.cpu_time_s = self.coll.max(time.process_time() - c0)
         return stats
 
     def consistent_start(self, core, q0, v0, stats):

@@ -297,9 +297,10 @@ def _comparison_runs(ctx, prefix, scene, material, T, viscosity, filter_dt, T_da
                      ts_dt=None):
     """The runs of Figs. 20/21 (§8.4) and 24–26 (§8.5) over T: explicit Adams, TLISMNI/Adams,
     TLISMNI/HHT, TLISMNI/Adams with Navier–Stokes damping (over ``T_damped``, default T: its
-    step can be bounded by the viscous eigenvalues), TS alpha with ρ∞ = 0.54 at a large step
-    (the HHT-type filter at a step where it filters) and, with ``ts_dt``, the damped solution
-    by TS alpha (ρ∞ = 1) over T."""
+    step can be bounded by the viscous eigenvalues), at a large step ``filter_dt`` (where
+    α = −0.3 filters) TLISMNI/HHT with the Newton outer loop (issue 10, not bounded by
+    ω_max) and TS alpha with ρ∞ = 0.54 (the same high-frequency dissipation), and, with
+    ``ts_dt``, the damped solution by TS alpha (ρ∞ = 1) over T."""
     damped = [f"materials.{material}.damping=navier_stokes",
               f"materials.{material}.viscosity={viscosity!r}"]
     runs, desc = {}, {}
@@ -310,6 +311,9 @@ def _comparison_runs(ctx, prefix, scene, material, T, viscosity, filter_dt, T_da
         integ, d = method_table(ctx, method, span, scene)
         runs[key] = ctx.runner.run(f"{prefix}_{key}", scene, extra + [f"integrator={integ}"])
         desc[key] = d + ("" if span == T else f", to {span:g} s")
+    integ = integrator("tlismni_hht", T, filter_dt, alpha=-0.3, outer="newton")
+    runs["hht_newton"] = ctx.runner.run(f"{prefix}_hht_newton", scene, [f"integrator={integ}"])
+    desc["hht_newton"] = f"α = −0.3, Newton outer loop, dt = {filter_dt:g} s"
     integ = integrator("ts_alpha", T, filter_dt, rho_infinity=TS_FILTER["rho_infinity"])
     runs["ts_filter"] = ctx.runner.run(f"{prefix}_ts_filter", scene, [f"integrator={integ}"])
     desc["ts_filter"] = f"ρ∞ = 0.54, dt = {filter_dt:g} s"
@@ -358,6 +362,7 @@ def planar_pendulum(ctx):
     L = {"explicit": label("explicit_adams", "undamped", desc["explicit"]),
          "adams": label("tlismni_adams", "undamped", desc["adams"]),
          "hht": label("tlismni_hht", "undamped", desc["hht"]),
+         "hht_newton": label("tlismni_hht", "undamped", desc["hht_newton"]),
          "adams_damped": label("tlismni_adams", "damped μ = 2e5 Pa s", desc["adams_damped"]),
          "ts_filter": label("ts_alpha", "undamped", desc["ts_filter"])}
     mid = lambda k: {"file": ok(runs[k]), "probe": "midpoint", "column": "transverse",  # noqa
@@ -369,14 +374,15 @@ def planar_pendulum(ctx):
                             "8 beam2d elements, Hooke plane stress; Fig. 19 definition.",
                             xlim=(0, t20)),
             plots.time_plot(ctx.out / "fig21_pendulum.png",
-                            [mid("hht"), mid("adams"), mid("adams_damped"), mid("ts_filter")],
+                            [mid("hht"), mid("hht_newton"), mid("adams"), mid("adams_damped"),
+                             mid("ts_filter")],
                             "midpoint transverse deformation [m]",
                             "Fig. 21: planar pendulum midpoint transverse deformation (§8.4)",
-                            "TLISMNI/HHT's outer loop converges only for omega_max h < 1.8, so "
-                            "its step (0.5/omega_max) is far too small for alpha = -0.3 to damp "
-                            "the bending modes (about 0.9 and 3.5 kHz); TS alpha with the same "
-                            "high-frequency dissipation (rho_inf = 0.54) at a step of 2.5e-4 s "
-                            "does filter them.")]
+                            "TLISMNI/HHT's functional outer loop converges only for omega_max h "
+                            "< 1.8, so its step (0.5/omega_max) is far too small for alpha = -0.3 "
+                            "to damp the bending modes (0.92 and 2.9 kHz); with the Newton outer "
+                            "loop it takes dt = 2.5e-4 s (omega_1 h = 1.45), as TS alpha with the "
+                            "same high-frequency dissipation (rho_inf = 0.54).")]
     claims = {"t_end": T, "young": 2e11}
     if not (runs["explicit"]["error"] or runs["adams"]["error"]):
         claims["fig20_adams_vs_explicit_rel"] = _agreement(runs["adams"]["output"],
@@ -397,6 +403,7 @@ def slider_crank(ctx):
     L = {"explicit": label("explicit_adams", "undamped", desc["explicit"]),
          "adams": label("tlismni_adams", "undamped", desc["adams"]),
          "hht": label("tlismni_hht", "undamped", desc["hht"]),
+         "hht_newton": label("tlismni_hht", "undamped", desc["hht_newton"]),
          "adams_damped": label("tlismni_adams", "damped μ = 2e6 Pa s", desc["adams_damped"]),
          "ts_filter": label("ts_alpha", "undamped", desc["ts_filter"]),
          "ts_damped": label("ts_alpha", "damped μ = 2e6 Pa s", desc["ts_damped"])}
@@ -411,14 +418,14 @@ def slider_crank(ctx):
     for fig, col, what in (("fig25_crank_transverse.png", "transverse", "Fig. 25"),
                            ("fig26_crank_axial.png", "axial", "Fig. 26")):
         figs.append(plots.time_plot(
-            ctx.out / fig, [cur(k, col) for k in ("adams", "hht", "adams_damped", "ts_damped",
-                                                  "ts_filter")],
+            ctx.out / fig, [cur(k, col) for k in ("adams", "hht", "hht_newton", "adams_damped",
+                                                  "ts_damped", "ts_filter")],
             f"midpoint {col} deformation [m]",
             f"{what}: slider crank, connecting-rod midpoint {col} deformation (§8.5)",
             cap + " TLISMNI/HHT at its convergence-bounded step does not filter the 4 Hz mode "
-            "(alpha = -0.3 damps a mode by about -alpha(1+alpha)^2 (omega h)^3/8 per step); TS "
-            "alpha with the same rho_inf = 0.54 at dt = 0.01 s (omega_1 h = 0.25) damps it a "
-            "little. With mu = 2e6 Pa s the functional iteration of TLISMNI/Adams is bounded by "
+            "(alpha = -0.3 damps a mode by about -alpha(1+alpha)^2 (omega h)^3/8 per step); with "
+            "the Newton outer loop, and TS alpha with the same rho_inf = 0.54, at dt = 0.01 s "
+            "(omega_1 h = 0.25) it is damped a little. With mu = 2e6 Pa s the functional iteration of TLISMNI/Adams is bounded by "
             "the viscous eigenvalues (steps < 1e-6 s): it is run over a shorter span, and TS "
             "alpha gives the damped solution over the whole span."))
     claims = {"t_end": T, "young": 2e8}
