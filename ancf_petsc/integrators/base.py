@@ -114,9 +114,7 @@ class Integrator(ABC):
     def consistent_start(self, core, q0, v0, stats):
         """The consistent state at t = 0 from the TLISMNI core, with the initial velocities
         made consistent as the settings ask (``initial_velocity``); records its residuals."""
-        st = (core.projected_state(0.0, q0, v0)
-              if self.settings.initial_velocity == "projection"
-              else core.consistent_state(0.0, q0, v0))
+        st = core.start_state(0.0, q0, v0, self.settings.initial_velocity)
         if core.m:
             stats.initial_residuals = [float(r) for r in core.residuals(0.0, st.q, st.qdot,
                                                                          st.qddot)]

@@ -85,7 +85,7 @@ class ExplicitAdams(Integrator):
         self.state_space = ss
         solver = ctrl = None
         try:
-            y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+            y, f = ss.start(ss.initial(), s.initial_velocity)
             if not ss.all_finite(y, f):
                 raise _NonFinite("non-finite initial state or derivative")
             self._record_start(ss, stats)

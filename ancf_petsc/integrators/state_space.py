@@ -40,10 +40,10 @@ class TLISMNIStateSpace:
         self.positions = position_mask(model)          # node positions among the q entries
 
     # ----------------------------------------------------------------- evaluation
-    def start(self, y: np.ndarray, project: bool):
-        """(y consistent, f(y, 0)) at t = 0, the velocities projected onto the velocity
-        constraints when ``project`` (:meth:`TLISMNICore.project_velocities`)."""
-        return self._consistent(0.0, y, project)
+    def start(self, y: np.ndarray, mode: str):
+        """(y consistent, f(y, 0)) at t = 0, the velocities made consistent as the scene's
+        ``initial_velocity`` asks (:meth:`TLISMNICore.start_state`)."""
+        return self._consistent(0.0, y, mode)
 
     def evaluate(self, t: float, y: np.ndarray):
         """(y consistent, f(y, t)) from a guess y = (q, q̇). Collective; raises
@@ -54,7 +54,7 @@ class TLISMNIStateSpace:
         n = self.n
         self._q.setArray(y[:n])
         self._v.setArray(y[n:])
-        st = (self.core.projected_state(t, self._q, self._v) if project
+        st = (self.core.start_state(t, self._q, self._v, project) if project
               else self.core.consistent_state(t, self._q, self._v))
         self.evaluations += 1
         self.core.release(self.state)

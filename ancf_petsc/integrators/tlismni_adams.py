@@ -105,7 +105,7 @@ class TLISMNIAdams(Integrator):
         self.step_log = log
         t, ctrl = 0.0, None
         try:
-            y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+            y, f = ss.start(ss.initial(), s.initial_velocity)
             self._record_start(ss, stats)
             self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
                                                  y[:n][ss.positions], f[n:][ss.positions])

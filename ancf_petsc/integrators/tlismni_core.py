@@ -405,10 +405,19 @@ class TLISMNICore:
                         "augmented system from now on", comm=self.comm)
         return True
 
-    def projected_state(self, t, q_guess, v0) -> ConsistentState:
+    def projected_state(self, t, q_guess, v0, rigid: bool = False) -> ConsistentState:
         """:meth:`consistent_state` with the velocities v0 projected onto the velocity
-        constraints (:meth:`project_velocities`) instead of eq. 19: the start of a run."""
-        return self._state(t, q_guess, v0, True)
+        constraints (:meth:`project_velocities`) instead of eq. 19: the start of a run. With
+        ``rigid``, v0 is first completed by the rigid motion of the bodies that the
+        constraints ask for (:mod:`.rigid_start`)."""
+        return self._state(t, q_guess, v0, "rigid" if rigid else "projection")
+
+    def start_state(self, t, q_guess, v0, mode: str) -> ConsistentState:
+        """The consistent state a run starts from; ``mode`` is the scene's
+        ``initial_velocity``: "rigid", "projection" or "independent" (eq. 19)."""
+        if mode == "independent":
+            return self.consistent_state(t, q_guess, v0)
+        return self.projected_state(t, q_guess, v0, rigid=mode == "rigid")
 
     def consistent_state(self, t, q_guess, qdot_guess) -> ConsistentState:
         """Full consistent (q, q̇, q̈, λ) at time t (eqs. 18, 19, 17). Collective.
@@ -417,7 +426,7 @@ class TLISMNICore:
         Newton start). ``qdot_guess``: a free-coordinate Vec whose independent entries are
         used. The state's Vecs come from the pool: :meth:`release` them when done.
         """
-        return self._state(t, q_guess, qdot_guess, False)
+        return self._state(t, q_guess, qdot_guess, None)
 
     def _state(self, t, q_guess, qdot_guess, project) -> ConsistentState:
         self.calls += 1
@@ -427,7 +436,17 @@ class TLISMNICore:
                 return self._unconstrained_state(t, q_guess, qdot_guess, q, v, a, lam)
             if project:
                 q, it, rep, cn, qn = self.positions(t, q_guess, out=q)
-                self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
+                if project == "rigid":
+                    from .rigid_start import RigidStart
+
+                    RigidStart(self.model, self.cs).complete(t, q, qdot_guess, v)
+                    qdot_guess = v.copy()
+                    try:
+                        self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
+                    finally:
+                        qdot_guess.destroy()
+                else:
+                    self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
                 self.accelerations(t, q, v, qs=qn, out=a, lam=lam)
                 return ConsistentState(t, q, v, a, lam, it, rep, cn, self.cond)
             fast = self._constant_path()

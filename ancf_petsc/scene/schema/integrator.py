@@ -75,12 +75,17 @@ INTEGRATOR = Table(
               check=at_least(1)),
         Field("initial_velocity", STRING, "How the initial velocities are made consistent "
               "with the velocity-level constraints C_q q' = -C_t at t = 0 (constrained scenes): "
-              "'projection' (the consistent velocities closest to the given ones v0 in kinetic "
-              "energy, q' = v0 - M^-1 C_q^T (C_q M^-1 C_q^T)^-1 (C_q v0 + C_t): a driven "
-              "mechanism starts moving as a whole) or 'independent' (eq. 19: the given "
-              "velocities of the independent coordinates are kept, the dependent ones follow). "
-              "The residuals at t = 0 are reported (`initial_residuals`).",
-              default="projection", check=one_of("projection", "independent")),
+              "'rigid' (the given velocities v0 completed by the least-kinetic-energy rigid "
+              "motion of the bodies that satisfies the constraints, q' = v0 + R theta, R the "
+              "rigid velocity fields of each group of bodies, then projected as 'projection' "
+              "does: a driven mechanism starts moving as a rigid whole, without a deformation "
+              "rate), 'projection' (the consistent velocities closest to v0 in kinetic energy, "
+              "q' = v0 - M^-1 C_q^T (C_q M^-1 C_q^T)^-1 (C_q v0 + C_t): flexible bodies may "
+              "start with a deformation rate) or 'independent' (eq. 19: the given velocities "
+              "of the independent coordinates are kept, the dependent ones follow). Consistent "
+              "given velocities are kept by all three. The residuals at t = 0 are reported "
+              "(`initial_residuals`).",
+              default="rigid", check=one_of("rigid", "projection", "independent")),
         Field("max_steps", INT, "Step budget: accepted plus rejected steps (load steps for "
               "static); a run that would need more stops with an error naming it.",
               default=10_000_000, check=at_least(1)),
