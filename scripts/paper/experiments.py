@@ -32,8 +32,13 @@ SPANS = {
 TOL = 1e-6                  # TLISMNI/Adams and explicit Adams error tolerance (as in §8.4)
 HHT_C = 0.5                 # TLISMNI/HHT: dt = HHT_C / omega_max (outer-loop convergence)
 TS_FILTER = {"rho_infinity": 0.54, "steps_per_period": 20}   # TS alpha as a filter (HHT α = −0.3)
+TS_TOL = 1e-5               # adaptive TS alpha (issue 10): local error on the node positions [m]
 
 METHODS = ("ts_alpha", "tlismni_adams", "explicit_adams", "tlismni_hht")
+CPU_METHODS = METHODS + ("ts_alpha_adaptive",)
+"""The damped-vs-undamped CPU tables add adaptive TS alpha: with error control, damping that
+removes the high-frequency content lets the step grow (the paper's claim needs a step that
+can)."""
 
 
 @dataclass
@@ -67,6 +72,9 @@ def method_table(ctx, method, t_end, scene, sets=(), ts_dt=None):
     """(integrator override, description) of a method with the reproduction's settings."""
     if method == "ts_alpha":
         return integrator("ts_alpha", t_end, ts_dt, rho_infinity=1.0), f"dt = {ts_dt:g} s"
+    if method == "ts_alpha_adaptive":
+        return (integrator("ts_alpha", t_end, None, rho_infinity=1.0, tol=TS_TOL),
+                f"tol = {TS_TOL:g} m")
     if method in ("tlismni_adams", "explicit_adams"):
         return integrator(method, t_end, 1e-6, tol=TOL), f"tol = {TOL:g}"
     w = ctx.omega_max(scene, sets)
@@ -74,8 +82,8 @@ def method_table(ctx, method, t_end, scene, sets=(), ts_dt=None):
     return integrator("tlismni_hht", t_end, dt, alpha=-0.3), f"α = −0.3, dt = {dt:.2g} s"
 
 
-def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, methods=METHODS):
-    """Every method × every damping variant over ``t_end``: CPU (wall time of the
+def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, methods=CPU_METHODS):
+    """Every method × every damping variant over ``t_end``: CPU (process CPU time of the
     integration), steps, force evaluations, and damped / undamped per method. Writes
     ``<name>.md`` and ``<name>.json``; returns (path, rows)."""
     rows = []
@@ -85,12 +93,12 @@ def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, methods=METHODS):
             r = ctx.runner.run(f"{name}_{method}_{vname}", vscene,
                                list(vsets) + [f"integrator={integ}"])
             rows.append({"method": method, "variant": vname, "settings": desc,
-                         **{k: r.get(k) for k in ("wall_time_s", "steps_accepted",
+                         **{k: r.get(k) for k in ("cpu_time_s", "wall_time_s", "steps_accepted",
                                                   "steps_rejected", "force_evaluations",
                                                   "step_size_max", "error")}})
     names = list(variants)
     lines = [f"### {title}", "",
-             f"Simulated time {t_end:g} s; CPU = wall time of the integration (one core). "
+             f"Simulated time {t_end:g} s; CPU = process CPU time of the integration. "
              "Ratio = " + f"{names[1]} / {names[0]}.", "",
              "| method | settings | " + " | ".join(f"CPU {v} [s] | steps {v}" for v in names)
              + " | ratio |", "|---" * (3 + 2 * len(names)) + "|"]
@@ -99,9 +107,9 @@ def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, methods=METHODS):
         cells = []
         for r in rr:
             cells += ([f"failed: {r['error']}", "-"] if r["error"] else
-                      [f"{r['wall_time_s']:.3g}", f"{r['steps_accepted']}"])
+                      [f"{r['cpu_time_s']:.3g}", f"{r['steps_accepted']}"])
         ratio = ("-" if any(r["error"] for r in rr) else
-                 f"{rr[1]['wall_time_s'] / rr[0]['wall_time_s']:.2f}")
+                 f"{rr[1]['cpu_time_s'] / rr[0]['cpu_time_s']:.2f}")
         lines.append(f"| {plots.METHOD_NAMES[method]} | {rr[0]['settings']} | "
                      + " | ".join(cells) + f" | {ratio} |")
     path = ctx.out / f"{name}.md"
@@ -115,7 +123,7 @@ def _ratios(rows):
     for m in {r["method"] for r in rows}:
         rr = [r for r in rows if r["method"] == m]
         if not any(r["error"] for r in rr):
-            out[m] = rr[1]["wall_time_s"] / rr[0]["wall_time_s"]
+            out[m] = rr[1]["cpu_time_s"] / rr[0]["cpu_time_s"]
     return out
 
 
@@ -169,7 +177,7 @@ def cantilever(ctx):
                 late = t > t[-1] - 0.1 * t[-1]
                 claims[name] = {"final_m": float(z[-1]), "late_mean_m": float(z[late].mean()),
                                 "late_ptp_m": float(np.ptp(z[late])),
-                                "wall_time_s": float(f.attrs["wall_time_s"])}
+                                "cpu_time_s": float(f.attrs["cpu_time_s"])}
         figs = [str(out / "fig10_quasi_static.png"), str(out / "fig11_dynamic.png")]
     return {"figures": figs, "tables": [], "claims": claims}
 
@@ -220,7 +228,7 @@ def pendulum_moving_base(ctx):
     for (law, damp), r in runs.items():
         if r["error"]:
             continue
-        c = claims.setdefault(f"{law}_{damp}", {"wall_time_s": r["wall_time_s"]})
+        c = claims.setdefault(f"{law}_{damp}", {"cpu_time_s": r["cpu_time_s"]})
         for probe in ("det_J", "r_y"):
             for a, b in ((0.0, 0.02), (0.06, 0.08), (T - 0.02, T)):
                 mean, ptp = plots.window_stats(r["output"], probe, 0, a, b)
@@ -282,7 +290,7 @@ def tire(ctx):
             t, y = plots.probe(r["output"], "node1")
             late = t >= T - 0.02
             claims[d] = {"late_max_deviation_rel": float(np.abs(y[late] - static).max() / static),
-                         "late_mean_m": float(y[late].mean()), "wall_time_s": r["wall_time_s"]}
+                         "late_mean_m": float(y[late].mean()), "cpu_time_s": r["cpu_time_s"]}
     table, rows = cpu_table(
         ctx, "cpu_8_3", "§8.3 tire pressurization: CPU undamped vs damped (μ = 1000 Pa s)",
         "tire_pressurization", {"undamped": ("tire_pressurization_undamped", ()),
@@ -389,7 +397,7 @@ def planar_pendulum(ctx):
                                                            runs["explicit"]["output"])
     for k, r in runs.items():
         if r["error"] is None:
-            claims[k] = {"wall_time_s": r["wall_time_s"], "steps": r["steps_accepted"],
+            claims[k] = {"cpu_time_s": r["cpu_time_s"], "steps": r["steps_accepted"],
                          "late_ptp_transverse": _late_ptp(r["output"], T / 2),
                          "bending_rms_second_half": oscillation(r["output"], 1 / 897.0, T / 2)}
     return {"figures": figs, "tables": [], "claims": claims}
@@ -434,7 +442,7 @@ def slider_crank(ctx):
                                                            runs["explicit"]["output"])
     for k, r in runs.items():
         if r["error"] is None:
-            claims[k] = {"wall_time_s": r["wall_time_s"], "steps": r["steps_accepted"],
+            claims[k] = {"cpu_time_s": r["cpu_time_s"], "steps": r["steps_accepted"],
                          "repartitions": r.get("repartitions"),
                          "late_ptp_transverse": _late_ptp(r["output"], T / 2),
                          "bending_rms_after_0.25s": oscillation(r["output"], 0.25, 0.25),
@@ -469,10 +477,10 @@ def cpu_over_young(ctx, fig, scene, title, t_key, quick_young=("2e6", "2e8")):
         x, y = series.setdefault(plots.METHOD_NAMES[r["method"]], ([], []))
         if r["error"] is None:
             x.append(r["young"])
-            y.append(r["wall_time_s"])
+            y.append(r["cpu_time_s"])
     png = plots.loglog_plot(ctx.out / fig, series, "Young's modulus E [Pa]",
                             f"CPU time [s] for {data['t_end']:g} s of simulation", title,
-                            "Wall time of the integration, one core, this 2-core VM (shared). "
+                            "Process CPU time of the integration, this 2-core VM (shared). "
                             "Step rules: scripts/bench_pendulum.py. Failed runs: "
                             + (", ".join(f"{r['method']} at {r['young']:g}" for r in data["runs"]
                                          if r["error"]) or "none") + ".")
@@ -484,7 +492,7 @@ def cpu_over_young(ctx, fig, scene, title, t_key, quick_young=("2e6", "2e8")):
     by_e = {}
     for r in data["runs"]:
         by_e.setdefault(r["young"], {})[plots.METHOD_NAMES[r["method"]]] = (
-            None if r["error"] else r["wall_time_s"])
+            None if r["error"] else r["cpu_time_s"])
     for e, cells in sorted(by_e.items()):
         ex, ad = cells.get("explicit Adams"), cells.get("TLISMNI/Adams")
         lines.append(f"| {e:g} | " + " | ".join("failed" if cells.get(m) is None else

@@ -16,7 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 STYLES = ("-", "--", "-.", ":")
 
 METHOD_NAMES = {"tlismni_adams": "TLISMNI/Adams", "tlismni_hht": "TLISMNI/HHT",
-                "explicit_adams": "explicit Adams", "ts_alpha": "TS alpha", "static": "static"}
+                "explicit_adams": "explicit Adams", "ts_alpha": "TS alpha", "static": "static",
+                "ts_alpha_adaptive": "TS alpha (adaptive)"}
 
 
 def probe(path, name, column=0, scale=1.0, offset=0.0):

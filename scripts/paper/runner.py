@@ -35,7 +35,8 @@ def summary_line(text: str) -> dict:
 
 def integrator(method: str, t_end: float, dt: float, **keys) -> str:
     """``--set integrator={...}`` value: the whole integrator table."""
-    items = {"method": method, "t_end": t_end, "dt": dt, **keys}
+    items = {k: v for k, v in {"method": method, "t_end": t_end, "dt": dt, **keys}.items()
+             if v is not None}                      # no dt: the method estimates its first step
     return "{" + ", ".join(f"{k} = {json.dumps(v) if isinstance(v, str) else repr(v)}"
                            for k, v in items.items()) + "}"
 
