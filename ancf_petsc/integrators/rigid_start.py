@@ -35,7 +35,7 @@ from mpi4py import MPI
 
 from .collectives import Collectives
 
-__all__ = ["RigidStart", "rigid_basis"]
+__all__ = ["RigidStart", "rigid_basis", "rigid_velocities"]
 
 
 def rigid_basis(x: np.ndarray, is_point: np.ndarray, axis: np.ndarray, vdim: int) -> np.ndarray:
@@ -190,3 +190,15 @@ class RigidStart:
         total = np.empty_like(full)
         self.model.comm.tompi4py().Allreduce(full, total, op=MPI.SUM)
         return total
+
+
+def rigid_velocities(core, t, q, v0, qn, out):
+    """The start velocities of ``initial_velocity = "rigid"``: v0 completed by the rigid
+    motion (:class:`RigidStart`), then projected onto the velocity constraints in the
+    kinetic-energy norm by the TLISMNI ``core`` (``qn``: its gathered q). Collective."""
+    w = v0.duplicate()
+    try:
+        RigidStart(core.model, core.cs).complete(t, q, v0, w)
+        return core.project_velocities(t, q, w, qs=qn, out=out)
+    finally:
+        w.destroy()

@@ -437,14 +437,8 @@ class TLISMNICore:
             if project:
                 q, it, rep, cn, qn = self.positions(t, q_guess, out=q)
                 if project == "rigid":
-                    from .rigid_start import RigidStart
-
-                    RigidStart(self.model, self.cs).complete(t, q, qdot_guess, v)
-                    qdot_guess = v.copy()
-                    try:
-                        self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
-                    finally:
-                        qdot_guess.destroy()
+                    from .rigid_start import rigid_velocities
+                    rigid_velocities(self, t, q, qdot_guess, qn, out=v)
                 else:
                     self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
                 self.accelerations(t, q, v, qs=qn, out=a, lam=lam)
