@@ -30,7 +30,8 @@ class ProbeRecorder:
         self.calls = 0                 # observer calls: t = 0 and every accepted step
         self.t_first = self.t_last = None
         self.recorded = 0              # rows recorded
-        self._last = None              # (t, values) of an observed state not yet recorded
+        self._last = None              # t of an observed state not yet recorded
+        self._x_last = None            # its coordinates (probes are evaluated on kept rows only)
         self._memory = ([], []) if stream is None and memory else None
         if stream is not None:
             stream.add_series("time")
@@ -40,15 +41,17 @@ class ProbeRecorder:
     def __call__(self, t, x, v=None):
         keep = self.calls % self.every == 0
         self.calls += 1
-        vals = self.model.probe_values(x)       # collective: every rank calls it
         if self.t_first is None:
             self.t_first = t
         self.t_last = t
-        if keep:
-            self._record(t, vals)
+        if keep:                                # probes only on the rows kept
+            self._record(t, self.model.probe_values(x))   # collective: every rank
             self._last = None
-        else:
-            self._last = (t, vals)
+        else:                                   # the last state, for finish()
+            if self._x_last is None:
+                self._x_last = x.duplicate()
+            x.copy(self._x_last)
+            self._last = t
         if self.progress is not None:
             self.progress(t)
         if self.stop is not None:
@@ -73,10 +76,13 @@ class ProbeRecorder:
             self.stop.fail(f"writing {self.stream.path} failed: {exc}")
 
     def finish(self):
-        """Record the last observed state if it was not (``every`` > 1)."""
+        """Record the last observed state if it was not (``every`` > 1). Collective."""
         if self._last is not None:
-            self._record(*self._last)
+            self._record(self._last, self.model.probe_values(self._x_last))
             self._last = None
+        if self._x_last is not None:
+            self._x_last.destroy()
+            self._x_last = None
 
     @property
     def steps_accepted(self) -> int:

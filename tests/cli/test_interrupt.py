@@ -174,10 +174,9 @@ def test_sigterm_to_mpirun_stops_both_ranks_and_marks_the_partial_file(tmp_path)
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial, t0 = partial_path(str(out)), time.monotonic()
     try:
-        while not os.path.exists(partial) or time.monotonic() - t0 < 1.0:
+        while flushed_rows(partial) < 2:      # steps are being made (the first flushes)
             assert proc.poll() is None and time.monotonic() - t0 < 300
             time.sleep(0.2)
-        time.sleep(3.0)                       # steps are being made
     finally:
         proc.send_signal(signal.SIGTERM)
         stdout, stderr = proc.communicate(timeout=120)
@@ -186,3 +185,12 @@ def test_sigterm_to_mpirun_stops_both_ranks_and_marks_the_partial_file(tmp_path)
         t, attrs = f["time"][:], dict(f.attrs)
     assert attrs["complete"] == False and attrs["reason"].startswith("interrupted by SIGTERM")  # noqa: E712
     assert len(t) > 1 and np.all(np.diff(t) > 0) and not out.exists()
+
+
+def flushed_rows(path) -> int:
+    """Rows of /time the partial file holds on disk now (0 while it does not exist yet)."""
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            return len(f["time"]) if "time" in f else 0
+    except (OSError, KeyError):
+        return 0
