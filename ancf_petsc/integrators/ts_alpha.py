@@ -201,12 +201,11 @@ class TSAlpha(Integrator):
         ts.setErrorIfStepFails(False)            # divergence is reported by the reason
         snes = ts.getSNES()
         configure_snes(snes, s, n_global)
-        if s.jacobian_lag > 1:
-            snes.setLagJacobian(s.jacobian_lag)
-            snes.setLagJacobianPersists(True)
         petsc_adapt = s.tol is not None and s.error_norm == "petsc"
         internal = {"ts_alpha_radius": s.rho_infinity,
                     "ts_adapt_type": "basic" if petsc_adapt else "none"}
+        if s.jacobian_lag > 1:                   # modified Newton (SNESSetLagJacobian)
+            internal.update(snes_lag_jacobian=s.jacobian_lag, snes_lag_jacobian_persists=True)
         with scoped_options(self.prefix, internal) as opts:
             ts.setFromOptions()
             rho = opts.getReal(self.prefix + "ts_alpha_radius")

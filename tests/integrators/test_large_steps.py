@@ -89,6 +89,21 @@ def test_adaptive_ts_alpha_on_the_steel_pendulum():
     assert stats.step_size_max * 2 * np.pi * 162e3 > 100.0
 
 
+def test_modified_newton_reuses_the_tangent():
+    """jacobian_lag = 5 (modified Newton, the tangent kept across steps): fewer tangents than
+    Newton iterations, and the same tip as full Newton to the Newton tolerance."""
+    runs = {}
+    for lag in (1, 5):
+        _, _, stats, rec = run_scene(steel(f'{{method="ts_alpha", t_end=0.005, dt=1e-4, '
+                                           f'jacobian_lag={lag}}}'))
+        assert stats.steps_accepted == 50 and stats.t_final == pytest.approx(0.005)
+        runs[lag] = stats, rec["tip"][-1]
+    full, lagged = runs[1][0], runs[5][0]
+    assert full.jacobian_evaluations == full.newton_iterations
+    assert lagged.jacobian_evaluations < lagged.newton_iterations / 2
+    assert np.abs(runs[5][1] - runs[1][1]).max() < 1e-9
+
+
 def test_step_recovers_after_an_injected_newton_failure():
     """NaN forces in one stage at t ≈ 0.3 s make Newton fail: ALPHA2 retries with the step
     ×¼, and the steps afterwards grow back (adaptive: from the error estimate; fixed step: the
