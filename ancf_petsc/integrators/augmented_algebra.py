@@ -27,6 +27,7 @@ No dense n × n or n × m matrix is formed.
 from __future__ import annotations
 
 import numpy as np
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from .partitioning import condition_1norm
@@ -91,9 +92,15 @@ class AugmentedAlgebra:
         self._cqT_mask = np.where(j >= 0, dep_mask[np.maximum(j, 0)], False).astype(np.float64)
         self._dep_mask = dep_mask
 
+    def _kept(self, key, cached_key) -> bool:
+        """A cache hit decided by all ranks together (see ReplicatedAlgebra._kept)."""
+        hit = key == cached_key
+        comm = self.cs.comm
+        return hit if comm.getSize() == 1 else bool(comm.tompi4py().allreduce(hit, op=MPI.LAND))
+
     def _assemble_k18(self):
         key = (self._partition_id, self.cs.cq_version)
-        if key == self._k18_at:
+        if self._kept(key, self._k18_at):
             return
         v = self._k18_vals
         nd, nc = self._n_diag, self._n_cq
@@ -105,7 +112,7 @@ class AugmentedAlgebra:
         self._k18_at = key
 
     def _assemble_k17(self):
-        if self._k17_at == self.cs.cq_version:
+        if self._kept(self.cs.cq_version, self._k17_at):
             return
         v = self._k17_vals
         o = self._n_mass + self._n_diag

@@ -55,6 +55,13 @@ class ReplicatedAlgebra:
         self.factorizations = 0
         self._z = self._b = None
 
+    def _kept(self, key, cached_key) -> bool:
+        """True on every rank if every rank has ``key`` cached: a cache hit decided by all
+        ranks together, so that the collectives behind a miss stay matched even if a rank's
+        C_q version drifted (the decision costs one Allreduce on more than one rank)."""
+        hit = key == cached_key
+        return hit if self.comm.size == 1 else bool(self.comm.allreduce(hit, op=MPI.LAND))
+
     # ------------------------------------------------------------------ gathers
     def gather_rows(self, a: np.ndarray) -> np.ndarray:
         """Owned constraint rows (C, C_t, Q_c) on every rank, global row order."""
@@ -65,7 +72,7 @@ class ReplicatedAlgebra:
     def _triples(self):
         """All (row, free column, value) of C_q on every rank (rank order), gathered once per
         change of C_q (``cs.cq_version``)."""
-        if self._tri_at == self.cs.cq_version:
+        if self._kept(self.cs.cq_version, self._tri_at):
             return self._tri
         i, j, v = self.cs.cq_triples()
         if self.comm.size > 1:
@@ -92,7 +99,7 @@ class ReplicatedAlgebra:
         """(LU of C_qd, 1-norm condition estimate) from the current C_q values (every rank);
         (None, inf) if C_qd is singular. Kept while C_q and the partition are unchanged."""
         key = (self._partition_id, self.cs.cq_version)
-        if key == self._dep_key:
+        if self._kept(key, self._dep_key):
             return self._dep_lu, self._dep_cond
         i, j, v = self._triples()
         c = self.dep_col[j]
@@ -129,7 +136,7 @@ class ReplicatedAlgebra:
     def _schur(self):
         """Y = M⁻¹C_qᵀ (rows owned here) and LU of S = C_q Y, kept while C_q is unchanged."""
         key = self.cs.cq_version
-        if key == self._schur_key:
+        if self._kept(key, self._schur_key):
             return self._Y_loc, self._S_lu
         i, j, v = self._triples()
         mass = self._mass()

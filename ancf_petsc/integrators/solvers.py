@@ -194,7 +194,7 @@ class DirectSolver:
     def factored(self) -> bool:
         """Factor A if it changed since the last factorization; True on success (collective)."""
         state = self.A.stateGet()
-        if state == self._state:
+        if _all(self.comm, state == self._state):     # decided together: no rank refactors alone
             return True
         for _ in range(8):
             ok = True
