@@ -1,6 +1,7 @@
 """The ``ancf-petsc`` command (DESIGN §6).
 
-    ancf-petsc run SCENE.toml [--out FILE.h5] [--set key.path=value ...] [PETSc options]
+    ancf-petsc run SCENE.toml [--out FILE.h5] [--set key.path=value ...] [--restart CKPT.h5]
+                              [PETSc options]
     mpirun -n N ancf-petsc run SCENE.toml ...
     ancf-petsc modes SCENE.toml [--modes N] [--at reference|static] [--out FILE.h5] [--set ...]
 
@@ -10,6 +11,8 @@ prefix ``ancf_``. Exit status: 0 success; 1 failed run; 2 bad input (the scene, 
 command line or the output path: nothing was computed and no result file was touched);
 128 + N stopped by signal N (130 SIGINT, 143 SIGTERM). A failed or stopped run keeps its
 partial result ``<out stem>.partial.h5`` (``complete = false``, ``reason``; :mod:`.io.stream`).
+A run stopped by a signal, and one with ``[output] checkpoint_every``, leaves a checkpoint
+``<out stem>.checkpoint.h5``; ``--restart`` continues from it (:mod:`.io.checkpoint`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene value, e.g. --set integrator.dt=1e-4 (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--restart", metavar="CHECKPOINT.h5",
+                   help="continue the run from this checkpoint (same scene; integrator.t_end "
+                        "and [output] may differ); the result holds the whole history")
     m = sub.add_parser("modes", help="natural frequencies, mode shapes and modal damping")
     m.add_argument("scene", help="scene file (TOML)")
     m.add_argument("--modes", type=int, default=12, help="number of lowest modes (default 12)")
@@ -61,7 +67,7 @@ def _fail(msg: str, status: int) -> int:
     return status
 
 
-def _prepare(args, petsc_args, default_out, side_files=lambda out: (), modal=False):
+def _prepare(args, petsc_args, default_out, side_files=lambda out, scene: (), modal=False):
     """Validate the scene; start PETSc; check the scene's size (memory, index range) and the
     output path before any work.
 
@@ -85,7 +91,8 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out: (), modal=Fal
     if problem:
         return _fail(problem, 2)
     out = args.out or default_out(scene)
-    problem = _world().bcast(check_output_path(out, *side_files(out)) if _rank() == 0 else None)
+    problem = _world().bcast(check_output_path(out, *side_files(out, scene))
+                             if _rank() == 0 else None)
     if problem:
         return _fail(f"cannot write results to {out!r}: {problem}", 2)
     return scene, out
@@ -94,13 +101,17 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out: (), modal=Fal
 def run(args, petsc_args) -> int:
     """``ancf-petsc run``: results streamed to the partial file, moved onto ``--out`` when the
     run completes (:mod:`.io.stream`); a failed or interrupted run keeps its partial file."""
+    from .io.checkpoint import checkpoint_path
     from .io.stream import partial_path
 
     prepared = _prepare(args, petsc_args, lambda s: s.data["output"]["file"],
-                        lambda out: (partial_path(out),))
+                        lambda out, s: (partial_path(out), checkpoint_path(out, s.data["output"])))
     if isinstance(prepared, int):
         return prepared
     scene, out = prepared
+    restart = _read_restart(args.restart, scene) if args.restart else None
+    if isinstance(restart, int):
+        return restart
     from petsc4py import PETSc
 
     from .integrators import make_integrator
@@ -113,11 +124,28 @@ def run(args, petsc_args) -> int:
     if isinstance(stream, int):
         return stream
     try:
-        return _integrate(args, scene, model, integ, stream)
+        return _integrate(args, scene, model, integ, stream, out, restart)
     except BaseException as exc:             # a bug: record it in the partial file, then raise
         if stream is not None:
             stream.abandon(f"internal error: {type(exc).__name__}: {exc}")
         raise
+
+
+def _read_restart(path, scene):
+    """(state, series, attributes) of the checkpoint ``path`` on every rank, or exit status 2
+    (missing, damaged, another scene, nothing left to integrate)."""
+    from .io.checkpoint import CheckpointError, read_checkpoint
+
+    got, problem = None, None
+    if _rank() == 0:
+        try:
+            got = read_checkpoint(path, scene)
+        except CheckpointError as exc:
+            problem = f"--restart: {exc}"
+    problem = _world().bcast(problem)
+    if problem:
+        return _fail(problem, 2)
+    return _world().bcast(got)
 
 
 def _open_stream(args, out, scene, integ):
@@ -136,11 +164,13 @@ def _open_stream(args, out, scene, integ):
     return _fail(problem, 2) if problem else stream
 
 
-def _integrate(args, scene, model, integ, stream) -> int:
-    """Run the integrator with the recorder as observer; close the result file."""
+def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
+    """Run the integrator with the recorder as observer (continuing from ``restart``, a
+    checkpoint read by :func:`_read_restart`); close the result file."""
     import time
 
     from .integrators import IntegrationError
+    from .io.checkpoint import Checkpoints, checkpoint_path
     from .io.interrupt import StopRequests, find_interruption
     from .io.progress import Progress
     from .io.recorder import ProbeRecorder
@@ -152,8 +182,19 @@ def _integrate(args, scene, model, integ, stream) -> int:
     t0 = time.perf_counter()
     stats, reason, status = None, "", 0
     with StopRequests(_world(), on_signal=stream.mark if stream is not None else None) as stop:
-        rec = ProbeRecorder(model, scene.data["output"]["every"], progress, stream, stop,
-                            memory=False)
+        output = scene.data["output"]
+        rec = ProbeRecorder(model, output["every"], progress, stream, stop, memory=False)
+        t_start = 0.0
+        if restart is not None:
+            state, series, attrs = restart
+            t_start = float(attrs["t"])
+            integ.restore_state(state["integrator"])
+            rec.restore_state(state["recorder"])
+            if stream is not None:
+                stream.preload(series)
+        rec.checkpoints = ckpt = Checkpoints(checkpoint_path(out, output),
+                                             output["checkpoint_every"], integ, rec, stream,
+                                             scene, _world(), t_start)
         try:
             stats = integ.run(rec)
         except Exception as exc:
@@ -172,6 +213,10 @@ def _integrate(args, scene, model, integ, stream) -> int:
                    "reason": reason, "wall_time_s": time.perf_counter() - t0,
                    "steps_accepted": rec.steps_accepted, "t_final": rec.t_last}
     summary.update(scene=scene.name, terms=model.term_names)
+    if restart is not None:
+        summary.update(restarted_from=os.path.abspath(args.restart), restart_t=t_start)
+    if ckpt.written:
+        summary.update(checkpoint=ckpt.path, checkpoint_t=ckpt.t_last)
     return _close(stream, summary, integ, rec, status)
 
 
@@ -195,6 +240,10 @@ def _close(stream, summary, integ, rec, status) -> int:
                 before = ("left unchanged" if os.path.exists(stream.out) else "not written")
                 print(f"ancf-petsc: partial results ({rec.recorded} rows{span}) kept in "
                       f"{path} (complete = false); {stream.out} {before}", file=sys.stderr)
+                if summary.get("checkpoint"):
+                    print(f"ancf-petsc: checkpoint at t = {summary['checkpoint_t']:.6g} s in "
+                          f"{summary['checkpoint']}: continue with --restart "
+                          f"{summary['checkpoint']}", file=sys.stderr)
         print(json.dumps(summary), flush=True)
     return _world().bcast(status)
 

@@ -7,6 +7,14 @@ at t = 0 and after every accepted step on every rank, and returns :class:`RunSta
 An exception raised by the observer (e.g. a request to stop) ends the run and propagates
 unchanged. The scene's ``petsc_options`` are in PETSc's options database, under the
 integrator's prefix, for the whole run. The methods are registered in :data:`ancf_petsc.integrators.METHODS`.
+
+**Checkpoints.** During an observer call (after an accepted step) every integrator gives
+its whole state with :meth:`Integrator.checkpoint_state` (collective; layout-independent
+arrays, :mod:`.checkpointing`); :meth:`Integrator.restore_state` before :meth:`run` makes the
+run continue from such a state, so that the steps, the observer calls and the counters are
+those the uninterrupted run would have made. This class saves and restores the parts every
+method shares (run counters, step sizes, wall time, the model's evaluation counters); each
+method adds its own (``checkpoint_state`` calling ``super()``).
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ import time
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 
+from .checkpointing import model_counters, restore_model_counters
 from .collectives import Collectives
 from .settings import method_settings
 from .solvers import scoped_options
@@ -89,6 +98,8 @@ class Integrator(ABC):
         self.comm = model.comm
         self.coll = Collectives(model.comm)
         self.parameters = self.settings.as_dict()
+        self._restored = None          # a checkpoint_state() to continue from
+        self._live = None              # (stats, step sizes, t0, earlier wall time) while running
 
     def run(self, observer=None) -> RunStats:
         """Integrate; the wall time excludes the one-time JIT compilation (model.warm_up)."""
@@ -96,6 +107,16 @@ class Integrator(ABC):
         t0 = time.perf_counter()
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
         observe = _StepSizes(observer or (lambda t, x, v=None: None))
+        wall0 = 0.0
+        if self._restored is not None:
+            r = self._restored
+            restore_model_counters(self.model, r["model"])
+            for k, v in r["stats"].items():
+                if k not in ("method", "ranks"):
+                    setattr(stats, k, v)
+            observe.t_last, observe.h_min, observe.h_max = r["step_sizes"]
+            wall0 = float(r["wall_time_s"])
+        self._live = (stats, observe, t0, wall0)
         try:
             # the scene's petsc_options stay in the database for the whole run: solvers read
             # them at set-up and at every (re)factorization
@@ -106,8 +127,27 @@ class Integrator(ABC):
                 stats.step_size_min, stats.step_size_max = observe.h_min, observe.h_max
             stats.force_evaluations = self.model.residual_calls
             stats.jacobian_evaluations = self.model.jacobian_calls
-            stats.wall_time_s = self.coll.max(time.perf_counter() - t0)
+            stats.wall_time_s = wall0 + self.coll.max(time.perf_counter() - t0)
         return stats
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The state to continue from (collective; call it from the observer). Subclasses add
+        their own parts to this dict."""
+        stats, observe, t0, wall0 = self._live
+        return {"method": self.method, "ranks": self.comm.getSize(), "stats": asdict(stats),
+                "model": model_counters(self.model),
+                "step_sizes": [observe.t_last, observe.h_min, observe.h_max],
+                "wall_time_s": wall0 + self.coll.max(time.perf_counter() - t0)}
+
+    def restore_state(self, state: dict) -> None:
+        """Make the next :meth:`run` continue from ``state`` (a :meth:`checkpoint_state`,
+        possibly written on another number of ranks) instead of starting at t = 0: the
+        observer is next called after the first step that follows."""
+        if state.get("method") != self.method:
+            raise ValueError(f"a checkpoint of {state.get('method')!r} cannot restart "
+                             f"{self.method!r}")
+        self._restored = state
 
     def consistent_start(self, core, q0, v0, stats):
         """The consistent state at t = 0 from the TLISMNI core, with the initial velocities

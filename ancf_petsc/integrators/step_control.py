@@ -162,5 +162,18 @@ class StepController:
             raise IntegrationError(self.method, self.t, h, f"step below dt_min = "
                                    f"{self.dt_min:g}{': ' + reason if reason else ''}")
 
+    # ------------------------------------------------------------------ checkpoints
+    STATE = ("t", "h", "accepted", "rejected", "level", "k", "last_reason")
+
+    def state(self) -> dict:
+        """Where the run stands (after an accepted step): time, next step, counters."""
+        return {k: getattr(self, k) for k in self.STATE}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state` (t_end may differ: the grid is recounted)."""
+        for k in self.STATE:
+            setattr(self, k, type(getattr(self, k))(state[k]))
+        self.reaches = False
+
     def _why(self) -> str:
         return f"; last rejection: {self.last_reason}" if self.last_reason else ""

@@ -90,6 +90,19 @@ class StiffnessDetector:
             self._window = 0
         return self.flag
 
+    def state(self, gather=lambda a: a) -> dict:
+        """Counters, flag and jump counts (``gather``: owned arrays -> global ones)."""
+        return {"flag": bool(self.flag), "consecutive": self.consecutive, "quiet": self.quiet,
+                "window": self._window, "jumps": gather(self._jumps.astype(float)),
+                "jumps_prev": gather(self._jumps_prev.astype(float))}
+
+    def restore(self, state: dict, scatter=lambda a: a) -> None:
+        self.flag = bool(state["flag"])
+        self.consecutive, self.quiet = int(state["consecutive"]), int(state["quiet"])
+        self._window = int(state["window"])
+        self._jumps = scatter(state["jumps"]).astype(np.int32)
+        self._jumps_prev = scatter(state["jumps_prev"]).astype(np.int32)
+
     def stiff(self) -> np.ndarray:
         """Mask of the stiff components (empty unless the flag is set): jumped at least
         ``repeats`` times in the current and the previous window."""

@@ -58,6 +58,7 @@ import numpy as np
 
 from .adams_weights import bashforth, moulton
 from .base import IntegrationError, Integrator, RunStats
+from .checkpointing import StateLayout, core_state, restore_core
 from .state_space import TLISMNIStateSpace
 from .step_control import StepController, first_step
 from .stiffness import StiffnessDetector
@@ -102,19 +103,26 @@ class TLISMNIAdams(Integrator):
         self.detector = det
         log = {"t": [], "h": [], "error": [], "outer": [], "flag": [], "stiff": []}
         self.step_log = log
+        self.layout = StateLayout(self.model)
         t, ctrl = 0.0, None
         try:
-            y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
-            self._record_start(ss, stats)
-            self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
-                                                 y[:n][ss.positions], f[n:][ss.positions])
-            ctrl = StepController(self.method, s.t_end, self.first_step, grid=s.fixed_step,
+            if self._restored is None:
+                y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+                self._record_start(ss, stats)
+                self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
+                                                     y[:n][ss.positions], f[n:][ss.positions])
+            ctrl = StepController(self.method, s.t_end, self.first_step if self._restored is None
+                                  else self._restored["first_step"], grid=s.fixed_step,
                                   max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
-            ss.observe(observer, 0.0, y)
-            times, derivs = deque([0.0], maxlen=3), deque([f], maxlen=3)   # eq. 20 needs 3
-            stats.stiffness_history.append([0.0, 0, 0])
-            stiff = np.zeros(2 * n, dtype=bool)
-            h_cap = np.inf
+            self.ctrl = ctrl
+            if self._restored is None:
+                ss.observe(observer, 0.0, y)
+                times, derivs = deque([0.0], maxlen=3), deque([f], maxlen=3)   # eq. 20 needs 3
+                stats.stiffness_history.append([0.0, 0, 0])
+                stiff = np.zeros(2 * n, dtype=bool)
+                h_cap = np.inf
+            else:
+                y, f, times, derivs, stiff, h_cap = self._resume(ss, ctrl, det, log)
             while not ctrl.done:
                 t = ctrl.t
                 t_new, h_try = ctrl.trial()
@@ -156,6 +164,7 @@ class TLISMNIAdams(Integrator):
                     stats.stiffness_history.append([t, int(det.flag), n_stiff])
                 for k, v in zip(log, (t, h_try, err, outer, int(det.flag), n_stiff)):
                     log[k].append(v)
+                self._now = (y, times, derivs, h_cap)
                 ss.observe(observer, t, y)
         except TLISMNIError as exc:             # at t = 0: no consistent initial state
             raise IntegrationError(self.method, t, s.dt or 0.0, f"inner loop: {exc}") from None
@@ -169,6 +178,35 @@ class TLISMNIAdams(Integrator):
         stats.t_final = ctrl.t
         self._final = y
         ss.destroy()
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The base parts, the step controller, y_n, the last three (t, ẏ) of the Adams
+        history, the outer-loop cap, the stiffness detector, the partition and the step log."""
+        d = super().checkpoint_state()
+        y, times, derivs, h_cap = self._now
+        L, det = self.layout, self.detector
+        d.update(coordinates=L.coordinates, first_step=self.first_step,
+                 controller=self.ctrl.state(), y=L.gather_y(y), times=list(times),
+                 derivs=L.gather_y(np.array(list(derivs))), h_cap=h_cap,
+                 detector=det.state(L.gather_y), core=core_state(self.state_space.core),
+                 step_log={k: np.asarray(v) for k, v in self.step_log.items()})
+        return d
+
+    def _resume(self, ss, ctrl, det, log):
+        """The loop variables from the checkpoint being restored (:meth:`checkpoint_state`)."""
+        r, L = self._restored, self.layout
+        L.check(r["coordinates"])
+        self.first_step = r["first_step"]
+        ctrl.restore(r["controller"])
+        restore_core(ss.core, r["core"])
+        det.restore(r["detector"], L.scatter_y)
+        for k in log:
+            log[k].extend(np.asarray(r["step_log"][k]).tolist())
+        derivs = deque([L.scatter_y(row) for row in r["derivs"]], maxlen=3)
+        times = deque([float(t) for t in r["times"]], maxlen=3)
+        stiff = det.stiff() if self.settings.stiffness_detection else np.zeros(2 * ss.n, bool)
+        return L.scatter_y(r["y"]), derivs[-1], times, derivs, stiff, float(r["h_cap"])
 
     def _attempt(self, ss, times, derivs, y_n, t, h, mask, conv_mask, stats):
         """One step from (t, y_n); returns (y, f, |e|, outer iterations, predictor order) or

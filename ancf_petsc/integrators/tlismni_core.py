@@ -138,6 +138,7 @@ class TLISMNICore:
                                     ("schur" if self.m <= schur_max else "augmented"))
         self.repartitions = self.newton_iterations = self.calls = 0
         self.schur_fallbacks = 0
+        self.factorizations_offset = 0     # those of the run before a restart (checkpointing)
         self.cond = np.nan
         self._prefix = prefix
         self._mass = None
@@ -164,7 +165,8 @@ class TLISMNICore:
 
     @property
     def factorizations(self) -> int:
-        n = self.algebra.factorizations + (self._mass.factorizations if self._mass else 0)
+        n = self.factorizations_offset + self.algebra.factorizations + (
+            self._mass.factorizations if self._mass else 0)
         if self._acc_algebra is not self.algebra:
             n += self._acc_algebra.factorizations
         return n

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .interrupt import RunInterrupted
 from .results import probe_attributes
 
 
@@ -32,6 +33,7 @@ class ProbeRecorder:
         self.recorded = 0              # rows recorded
         self._last = None              # (t, values) of an observed state not yet recorded
         self._memory = ([], []) if stream is None and memory else None
+        self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
         if stream is not None:
             stream.add_series("time")
             for p in self.probes:
@@ -51,8 +53,36 @@ class ProbeRecorder:
             self._last = (t, vals)
         if self.progress is not None:
             self.progress(t)
+        if self.checkpoints is not None:
+            self._checkpoint(self.checkpoints.after_step, t)    # collective
         if self.stop is not None:
-            self.stop.check()                   # collective; may raise RunInterrupted
+            try:
+                self.stop.check()               # collective; may raise RunInterrupted
+            except RunInterrupted as exc:       # a signal: the state to continue from
+                if self.checkpoints is not None and exc.signum is not None:
+                    problem = self.checkpoints.write(t)
+                    if problem:
+                        import sys
+                        print(f"ancf-petsc: {problem}", file=sys.stderr)
+                raise
+
+    def _checkpoint(self, write, t):
+        problem = write(t)
+        if problem and self.stop is not None:
+            self.stop.fail(problem)
+
+    def checkpoint_state(self) -> dict:
+        """What a restarted run needs to record the same rows (the rows are the stream's)."""
+        last = self._last
+        return {"calls": self.calls, "t_first": self.t_first, "t_last": self.t_last,
+                "recorded": self.recorded, "last_t": None if last is None else last[0],
+                "last_values": None if last is None else np.asarray(last[1])}
+
+    def restore_state(self, state: dict):
+        self.calls, self.recorded = int(state["calls"]), int(state["recorded"])
+        self.t_first, self.t_last = state["t_first"], state["t_last"]
+        self._last = (None if state["last_t"] is None
+                      else (state["last_t"], np.asarray(state["last_values"])))
 
     def _record(self, t, vals):
         self.recorded += 1

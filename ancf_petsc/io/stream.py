@@ -157,6 +157,27 @@ class ResultStream:
             self._log_written[key] = len(values)
             self.series[name].flush()
 
+    def snapshot(self) -> dict:
+        """Every row given so far (flushed or not) of every series but the integrator's step
+        log (which the integrator's own state holds): {name: array} (for checkpoints)."""
+        out = {}
+        for name, s in self.series.items():
+            if name.startswith("integrator/"):
+                continue
+            done = s.dataset[:s.written]
+            new = np.asarray(s.rows, dtype=np.float64).reshape((len(s.rows),) + done.shape[1:])
+            out[name] = np.concatenate([done, new])
+        return out
+
+    def preload(self, series: dict):
+        """Rows recorded before a restart ({name: array}, :meth:`snapshot`), ahead of the new
+        ones; flushed at once."""
+        for name, rows in series.items():
+            if name not in self.series:
+                self.add_series(name, None if np.ndim(rows) == 1 else np.shape(rows)[1])
+            self.series[name].rows.extend(np.asarray(rows))
+        self.flush()
+
     def rows(self, name: str = "time") -> int:
         """Rows of ``name`` given so far (flushed or not)."""
         s = self.series[name]

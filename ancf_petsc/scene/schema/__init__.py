@@ -13,9 +13,9 @@ up from here. Node references (counts, node sets, coordinate names) live in
 
 from __future__ import annotations
 
-from ..checks import at_least
-from ..kinds import IDENT, INT, STRING
-from ..spec import Computed, Field, Section, Table
+from ..checks import POSITIVE, at_least
+from ..kinds import FLOAT, IDENT, INT, STRING
+from ..spec import OPTIONAL, Computed, Field, Section, Table
 from .bodies import BODY, POINT_MASS
 from .constraints import CONSTRAINT, JOINT_TYPES
 from .integrator import CONSTRAINED_METHODS, INTEGRATOR
@@ -36,6 +36,13 @@ OUTPUT = Table(fields=(
                            "results/<scene.name>.h5")),
     Field("every", INT, "Record probes every N accepted steps.", default=1,
           check=at_least(1)),
+    Field("checkpoint_every", FLOAT, "Write a checkpoint (the whole integrator state, to "
+          "restart with `ancf-petsc run --restart`) at the first accepted step at or after "
+          "every multiple of this simulated time; a run stopped by SIGINT/SIGTERM writes one "
+          "anyway.", unit="s", default=OPTIONAL, check=POSITIVE),
+    Field("checkpoint_file", STRING, "Checkpoint file (latest state only, replaced "
+          "atomically).", default=Computed(lambda root: None, "<output file stem>"
+                                                                  ".checkpoint.h5")),
 ))
 
 # ---------------------------------------------------------------- sections
