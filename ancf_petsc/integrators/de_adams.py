@@ -191,6 +191,23 @@ class DEAdams:
         self.phase1, self.ifail = True, 0
         self.kle4, self.stiff = 0, False
 
+    # ------------------------------------------------------------------ checkpoints
+    SCALARS = ("t", "h", "k", "hold", "kold", "ns", "phase1", "ifail", "kle4", "stiff",
+               "n_accepted", "n_rejected", "n_evaluations", "n_corrections", "max_order_used")
+
+    def state(self, gather=lambda a: a) -> dict:
+        """Everything the next step depends on: the differences φ, ψ, order, step, the
+        counters (``gather``: component arrays -> layout-independent ones)."""
+        d = {k: getattr(self, k) for k in self.SCALARS}
+        d.update(y=gather(self.y), phi=gather(self.phi), psi=self.psi.copy())
+        return d
+
+    def restore(self, state: dict, scatter=lambda a: a) -> None:
+        for k in self.SCALARS:
+            setattr(self, k, type(getattr(self, k, state[k]))(state[k]))
+        self.y, self.phi = scatter(state["y"]), scatter(state["phi"])
+        self.psi = np.asarray(state["psi"], dtype=float).copy()
+
     # ------------------------------------------------------------------ one step
     def step(self, f, t_stop: float | None = None) -> StepResult:
         """Attempt one step with the current order and step (capped by h_max and clipped to

@@ -54,6 +54,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .base import IntegrationError, Integrator, RunStats
+from .checkpointing import StateLayout, core_state, restore_core
 from .de_adams import DEAdams, DEAdamsError
 from .settings import Settings, method_settings
 from .state_space import TLISMNIStateSpace
@@ -84,20 +85,33 @@ class ExplicitAdams(Integrator):
         ss = TLISMNIStateSpace(self.model, s, self.prefix, cond_max=s.cond_max)
         self.state_space = ss
         solver = ctrl = None
+        self.layout = L = StateLayout(self.model)
+        r = self._restored
         try:
-            y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
-            if not ss.all_finite(y, f):
-                raise _NonFinite("non-finite initial state or derivative")
-            self._record_start(ss, stats)
-            n = ss.n
-            self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
-                                                 y[:n][ss.positions], f[n:][ss.positions])
+            if r is None:
+                y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+                if not ss.all_finite(y, f):
+                    raise _NonFinite("non-finite initial state or derivative")
+                self._record_start(ss, stats)
+                n = ss.n
+                self.first_step = s.dt or first_step(self.coll, s.t_end, s.dt_max, s.tol,
+                                                     y[:n][ss.positions], f[n:][ss.positions])
+            else:
+                L.check(r["coordinates"])
+                self.first_step = r["first_step"]
             ctrl = StepController(self.method, s.t_end, self.first_step, grid=False,
                                   max_steps=s.max_steps, dt_min=s.dt_min, dt_max=P["dt_max"])
-            ss.observe(observer, 0.0, y)
-            solver = DEAdams(y.size, s.tol, self._norm, s.max_order)
-            solver.start(0.0, y, f, self.first_step)
-            stats.stiffness_history.append([0.0, 0, 0])
+            solver = DEAdams(2 * ss.n, s.tol, self._norm, s.max_order)
+            self.ctrl, self.solver = ctrl, solver
+            if r is None:
+                ss.observe(observer, 0.0, y)
+                solver.start(0.0, y, f, self.first_step)
+                stats.stiffness_history.append([0.0, 0, 0])
+            else:                                  # continue from a checkpoint
+                ctrl.restore(r["controller"])
+                restore_core(ss.core, r["core"])
+                solver.start(ctrl.t, np.zeros(2 * ss.n), np.zeros(2 * ss.n), 1.0)
+                solver.restore(r["solver"], L.scatter_y)
             while not ctrl.done:
                 _, h = ctrl.trial(solver.h)
                 ctrl.check_step(h, f"order {solver.k}, {solver.n_rejected} rejected steps")
@@ -109,8 +123,8 @@ class ExplicitAdams(Integrator):
                     continue
                 ctrl.accept(res.h_next)
                 solver.t = ctrl.t                  # exactly t_end at the end
-                ss.observe(observer, ctrl.t, solver.y)
                 self._record_stiffness(stats, res)
+                ss.observe(observer, ctrl.t, solver.y)
         except TLISMNIError as exc:
             t, h = (ctrl.t, ctrl.h) if ctrl else (0.0, s.dt or 0.0)
             raise IntegrationError(self.method, t, h, f"inner loop: {exc}") from None
@@ -125,6 +139,16 @@ class ExplicitAdams(Integrator):
         stats.outer_iterations = solver.n_corrections
         stats.t_final = ctrl.t
         self.max_order_used = solver.max_order_used
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The base parts, the step controller, the whole DE state (y, φ, ψ, order, step,
+        counters) and the partition."""
+        d = super().checkpoint_state()
+        d.update(coordinates=self.layout.coordinates, first_step=self.first_step,
+                 controller=self.ctrl.state(), solver=self.solver.state(self.layout.gather_y),
+                 core=core_state(self.state_space.core))
+        return d
 
     # ------------------------------------------------------------------ pieces
     def _evaluate(self, ss, t, y_guess):

@@ -22,6 +22,7 @@ iterations (the core repartitions once and retries before failing); a failure is
 from __future__ import annotations
 
 from .base import IntegrationError, Integrator, RunStats
+from .checkpointing import StateLayout
 from .step_control import StepController
 
 
@@ -46,10 +47,15 @@ class Kinematic(Integrator):
         q, v = m.initial_state()
         st = None
         guess = q.duplicate()
+        self.ctrl, self.core, self.layout = ctrl, core, StateLayout(m)
         try:
-            st = core.consistent_state(0.0, q, v)
-            stats.newton_iterations += st.newton_iterations
-            observer(0.0, st.q, st.qdot)
+            if self._restored is None:
+                st = core.consistent_state(0.0, q, v)
+                stats.newton_iterations += st.newton_iterations
+                self.state = st
+                observer(0.0, st.q, st.qdot)
+            else:
+                st = self.state = self._resume(core, ctrl)
             while not ctrl.done:
                 t_new, h = ctrl.trial()
                 st.q.copy(guess)
@@ -57,7 +63,7 @@ class Kinematic(Integrator):
                 guess.axpy(0.5 * h * h, st.qddot)
                 new = core.consistent_state(t_new, guess, st.qdot)
                 core.release(st)
-                st = new
+                st = self.state = new
                 ctrl.accept()
                 stats.newton_iterations += st.newton_iterations
                 observer(ctrl.t, st.q, st.qdot)
@@ -73,3 +79,32 @@ class Kinematic(Integrator):
                 o.destroy()
             core.destroy()
         stats.t_final = ctrl.t
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The base parts, the step controller, the solved state (q, q̇, q̈, λ) and the
+        core's counters."""
+        from .checkpointing import RowLayout, core_state
+
+        d = super().checkpoint_state()
+        L, st = self.layout, self.state
+        d.update(coordinates=L.coordinates, controller=self.ctrl.state(),
+                 core=core_state(self.core),
+                 lam=RowLayout(self.core.cs).gather(st.lam.getArray(readonly=True)),
+                 **{k: L.gather(getattr(st, k).getArray(readonly=True))
+                    for k in ("q", "qdot", "qddot")})
+        return d
+
+    def _resume(self, core, ctrl):
+        from .checkpointing import RowLayout, restore_core
+        from .tlismni_core import ConsistentState
+
+        r, L = self._restored, self.layout
+        L.check(r["coordinates"])
+        ctrl.restore(r["controller"])
+        restore_core(core, r["core"])
+        q, v, a, lam = core._vecs()
+        for vec, k in ((q, "q"), (v, "qdot"), (a, "qddot")):
+            vec.setArray(L.scatter(r[k]))
+        lam.setArray(RowLayout(core.cs).scatter(r["lam"]))
+        return ConsistentState(ctrl.t, q, v, a, lam, 0, 0, 0.0, core.cond)

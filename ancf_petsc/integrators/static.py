@@ -25,6 +25,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .base import IntegrationError, Integrator, RunStats
+from .checkpointing import StateLayout
 from .solvers import configure_direct, configure_snes
 from .step_control import StepController
 
@@ -38,14 +39,17 @@ class StaticSolver(Integrator):
                               max_halvings=s.max_halvings)
         t_load = [0.0]
         eqs = _ConstrainedStatics(m, t_load) if m.constraints else None
+        self.ctrl, self.eqs, self.layout = ctrl, eqs, StateLayout(m)
         if eqs is None:
-            x, _ = m.initial_state()
+            x, v = m.initial_state()
+            v.destroy()
             f, J = m.create_vec(), m.create_mat()
             function = lambda snes, X, F: m.residual(t_load[0], X, None, F)      # noqa: E731
             jacobian = lambda snes, X, A, P: m.jacobian(t_load[0], X, None, 0.0, 0.0, P)  # noqa: E731
             n_global = m.dofmap.n_global
         else:
-            x, f, J = eqs.initial(stats), eqs.create_vec(), eqs.create_mat()
+            x = eqs.initial(stats) if self._restored is None else eqs.create_vec()
+            f, J = eqs.create_vec(), eqs.create_mat()
             function, jacobian = eqs.function, eqs.jacobian
             n_global = eqs.shape[1]
         snes = PETSc.SNES().create(comm=self.comm)
@@ -63,8 +67,12 @@ class StaticSolver(Integrator):
         x_prev = x.duplicate()
         xq = m.create_vec() if eqs is not None else None
         view = (lambda X: eqs.split(X, xq)) if eqs is not None else (lambda X: X)
+        self.x = x
         try:
-            observer(0.0, view(x), None)
+            if self._restored is None:
+                observer(0.0, view(x), None)
+            else:
+                self._resume(x)
             while not ctrl.done:
                 t_new, h = ctrl.trial()
                 t_load[0] = t_new
@@ -86,6 +94,32 @@ class StaticSolver(Integrator):
             if eqs is not None:
                 eqs.destroy()
         stats.t_final = ctrl.t
+
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The base parts, the load-step controller and the equilibrium (with the scaled
+        multipliers of a constrained scene)."""
+        from .checkpointing import RowLayout
+
+        d = super().checkpoint_state()
+        x, L = self.x.getArray(readonly=True), self.layout
+        d.update(coordinates=L.coordinates, controller=self.ctrl.state(),
+                 q=L.gather(x[:L.n]))
+        if self.eqs is not None:
+            d["rows"] = RowLayout(self.eqs.cs).gather(x[L.n:])
+        return d
+
+    def _resume(self, x):
+        from .checkpointing import RowLayout
+
+        r, L = self._restored, self.layout
+        L.check(r["coordinates"])
+        self.ctrl.restore(r["controller"])
+        parts = [L.scatter(r["q"])]
+        if self.eqs is not None:
+            parts.append(RowLayout(self.eqs.cs).scatter(r["rows"]))
+        x.setArray(np.concatenate(parts))
 
 
 class _ConstrainedStatics:

@@ -96,6 +96,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base import IntegrationError, Integrator, RunStats
+from .checkpointing import RowLayout, StateLayout, core_state, restore_core
 from .step_control import StepController, grid_steps, trial_step
 
 __all__ = ["TLISMNIHHT", "hht_parameters", "newmark_update", "hht_acceleration", "hht_step",
@@ -197,18 +198,24 @@ class TLISMNIHHT(Integrator):
         q0, v0 = m.initial_state()
         st = None
         self.outer_newton = None
+        self.ctrl, self.layout = ctrl, StateLayout(m)
         try:
-            try:
-                st = self.consistent_start(core, q0, v0, stats)
-            except TLISMNIError as exc:
-                raise IntegrationError(self.method, 0.0, s.dt,
-                                       f"inner loop (initial state): {exc}") from None
+            if self._restored is None:
+                try:
+                    st = self.consistent_start(core, q0, v0, stats)
+                except TLISMNIError as exc:
+                    raise IntegrationError(self.method, 0.0, s.dt,
+                                           f"inner loop (initial state): {exc}") from None
+            else:
+                st, a = self._resume(core, ctrl)
             self.state = st
             if s.outer == "newton":
                 from .newton_outer import OuterNewton
                 self.outer_newton = OuterNewton(core, self.prefix)
-            observer(0.0, st.q, st.qdot)
-            a = st.qddot.getArray(readonly=True).copy()     # algorithmic a_0 = ã_0
+            if self._restored is None:
+                observer(0.0, st.q, st.qdot)
+                a = st.qddot.getArray(readonly=True).copy()     # algorithmic a_0 = ã_0
+            self.a = a
             qg, vg = q0, v0                                  # work Vecs for the guesses
             while not ctrl.done:
                 t_new, h = ctrl.trial()
@@ -220,7 +227,7 @@ class TLISMNIHHT(Integrator):
                 core.release(st)
                 st = st_new
                 ctrl.accept()
-                self.state = st
+                self.state, self.a = st, a
                 observer(ctrl.t, st.q, st.qdot)
         finally:
             stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
@@ -236,6 +243,36 @@ class TLISMNIHHT(Integrator):
                 self.outer_newton.destroy()
             core.destroy()
         stats.t_final = ctrl.t
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The base parts, the step controller, the accepted consistent state (q, q̇, ã, λ),
+        the algorithmic acceleration a_n and the partition."""
+        d = super().checkpoint_state()
+        L, st, core = self.layout, self.state, self.core
+        rows = RowLayout(core.cs)
+        d.update(coordinates=L.coordinates, controller=self.ctrl.state(),
+                 q=L.gather(st.q.getArray(readonly=True)),
+                 qdot=L.gather(st.qdot.getArray(readonly=True)),
+                 qddot=L.gather(st.qddot.getArray(readonly=True)),
+                 lam=rows.gather(st.lam.getArray(readonly=True)), a=L.gather(self.a),
+                 core=core_state(core))
+        return d
+
+    def _resume(self, core, ctrl):
+        """(accepted state, a_n) from the checkpoint being restored."""
+        from .tlismni_core import ConsistentState
+
+        r, L = self._restored, self.layout
+        L.check(r["coordinates"])
+        ctrl.restore(r["controller"])
+        restore_core(core, r["core"])
+        q, v, acc, lam = core._vecs()
+        for vec, key in ((q, "q"), (v, "qdot"), (acc, "qddot")):
+            vec.setArray(L.scatter(r[key]))
+        lam.setArray(RowLayout(core.cs).scatter(r["lam"]))
+        st = ConsistentState(ctrl.t, q, v, acc, lam, 0, 0, 0.0, core.cond)
+        return st, L.scatter(r["a"])
 
     def _attempt(self, core, st, a, t_new, h, qg, vg, stats):
         """One HHT step from the accepted state ``st`` to t_new = t + h (collective). Returns

@@ -45,8 +45,9 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from .alpha2 import alpha_parameters, checked_parameters
+from .alpha2 import Alpha2State, alpha_parameters, checked_parameters
 from .base import IntegrationError, Integrator, RunStats
+from .checkpointing import RowLayout, StateLayout
 from .index3 import Index3Equations, MotionEquations, constraint_hessians, position_mask
 from .solvers import configure_snes, scoped_options
 from .step_control import StepController, first_step
@@ -67,53 +68,122 @@ class TSAlpha(Integrator):
     def _run(self, observer, stats: RunStats):
         m, s = self.model, self.settings
         adaptive = s.tol is not None
-        st, core = self._consistent_start(stats)
-        dt = s.dt
-        if dt is None:                                 # variable steps: estimate the first
-            mask = position_mask(m)
-            dt = first_step(self.coll, s.t_end, s.dt_max, s.tol,
-                            st.q.getArray(readonly=True)[mask],
-                            st.qddot.getArray(readonly=True)[mask])
+        r = self._restored
+        st = core = None
+        self.layout = StateLayout(m)
+        if r is None:
+            st, core = self._consistent_start(stats)
+            dt = s.dt
+            if dt is None:                             # variable steps: estimate the first
+                mask = position_mask(m)
+                dt = first_step(self.coll, s.t_end, s.dt_max, s.tol,
+                                st.q.getArray(readonly=True)[mask],
+                                st.qddot.getArray(readonly=True)[mask])
+        else:
+            self.layout.check(r["coordinates"])
+            dt = r["first_step"]
         self.first_step = dt
         ctrl = StepController(self.method, s.t_end, dt, grid=not adaptive,
                               max_steps=s.max_steps, dt_min=s.dt_min, dt_max=s.dt_max)
+        self.ctrl, self.h_next, self._snes_its0 = ctrl, dt, 0
         eqs = Index3Equations(m) if m.constraints else MotionEquations(m)
+        self.eqs = eqs
         F, J = eqs.create_vec(), eqs.create_mat()
         xq, xv = m.create_vec(), m.create_vec()
-        ts = U = V = estimator = None
+        ts = U = V = estimator = self.alpha2 = None
         try:
             ts = self._setup_ts(eqs, F, J, m.dofmap.n_global + (eqs.cs.m if m.constraints else 0),
                                 dt)
             eqs.attach(ts, self.parameters)
-            U, V = eqs.initial(st, dt)
+            self.alpha2 = Alpha2State(ts, F)
+            if r is None:
+                U, V = eqs.initial(st, dt)
+                if adaptive and s.error_norm == "positions":
+                    estimator = _PositionError(m, st)
+            else:
+                U, V, estimator = self._resume(ctrl, eqs, adaptive and s.error_norm == "positions")
+            self.estimator = estimator
             ts.setSolution2(U, V)
+            ts.setTime(ctrl.t)
+            ts.setTimeStep(self.h_next)
             ts.setUp()
-            if adaptive and s.error_norm == "positions":
-                estimator = _PositionError(m, st)
-            observer(0.0, eqs.split(U, xq), eqs.split(V, xv))
-            self._loop(ts, eqs, ctrl, estimator, observer, xq, xv, dt)
+            if r is None:
+                observer(0.0, eqs.split(U, xq), eqs.split(V, xv))
+            self._loop(ts, eqs, ctrl, estimator, observer, xq, xv)
         finally:
             stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
             if ts is not None:
-                stats.newton_iterations = ts.getSNESIterations()
+                stats.newton_iterations = self._snes_its0 + ts.getSNESIterations()
             stats.t_final = ctrl.t
-            core.release(st)
-            core.destroy()
-            for o in (ts, J, F, U, V, xq, xv, estimator):
+            if core is not None:
+                core.release(st)
+                core.destroy()
+            for o in (ts, J, F, U, V, xq, xv, estimator, self.alpha2):
                 if o is not None:
                     o.destroy()
             eqs.destroy()
 
-    def _loop(self, ts, eqs, ctrl, estimator, observer, xq, xv, dt):
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The base parts, the step controller and next step, ALPHA2's (X, V, A) — A the
+        next step's A0 (:class:`~.alpha2.Alpha2State`) — in the augmented layout (coordinates
+        by id, multiplier rows by constraint), the accepted multipliers λ_n and the error
+        estimator's history."""
+        d = super().checkpoint_state()
+        ts, eqs, L = self.ts, self.eqs, self.layout
+        U, V = ts.getSolution2()
+        A = self.alpha2.acceleration(U, U.duplicate())
+        d.update(coordinates=L.coordinates, first_step=self.first_step,
+                 controller=self.ctrl.state(), h_next=self.h_next,
+                 snes_iterations=self._snes_its0 + ts.getSNESIterations(),
+                 U=self._gather(U), V=self._gather(V), A=self._gather(A))
+        A.destroy()
+        if isinstance(eqs, Index3Equations):
+            d["lam_n"] = RowLayout(eqs.cs).gather(eqs.lam_n)
+        if self.estimator is not None:
+            d["estimator"] = self.estimator.state(L)
+        return d
+
+    def _gather(self, X):
+        x, no = X.getArray(readonly=True), self.eqs.no
+        g = {"q": self.layout.gather(x[:no])}
+        if isinstance(self.eqs, Index3Equations):
+            g["rows"] = RowLayout(self.eqs.cs).gather(x[no:])
+        return g
+
+    def _scatter(self, g):
+        X = self.eqs.create_vec()
+        parts = [self.layout.scatter(g["q"])]
+        if isinstance(self.eqs, Index3Equations):
+            parts.append(RowLayout(self.eqs.cs).scatter(g["rows"]))
+        X.setArray(np.concatenate(parts))
+        return X
+
+    def _resume(self, ctrl, eqs, positions):
+        """(U, V, error estimator) from the checkpoint being restored; ALPHA2 is told the
+        checkpoint's acceleration for its first step."""
+        r = self._restored
+        ctrl.restore(r["controller"])
+        self.h_next, self._snes_its0 = float(r["h_next"]), int(r["snes_iterations"])
+        if isinstance(eqs, Index3Equations):
+            eqs.lam_n = RowLayout(eqs.cs).scatter(r["lam_n"])
+        self.alpha2.restart_with(self._scatter(r["A"]))
+        estimator = _PositionError.restored(self.model, r["estimator"], self.layout) \
+            if positions else None
+        return self._scatter(r["U"]), self._scatter(r["V"]), estimator
+
+    def _loop(self, ts, eqs, ctrl, estimator, observer, xq, xv):
         s = self.settings
         petsc_adapt = s.tol is not None and s.error_norm == "petsc"
-        h_next = dt
+        h_next = self.h_next
+        self.ts = ts
         while not ctrl.done:
             t = ctrl.t
             t_new, h = ctrl.trial(h_next)
             ts.setTimeStep(h)
             rejected_before = ts.getStepRejections()
             self._step(ts, t, h)
+            self.alpha2.started()
             taken = ts.getTime() - t
             internal = ts.getStepRejections() - rejected_before
             ctrl.rejected += internal                  # Newton failures retried inside TSStep
@@ -133,6 +203,7 @@ class TSAlpha(Integrator):
                 h_next = ts.getTimeStep()              # TSAdapt's proposal
             eqs.accepted(ts.getSolution())
             self._accept(ctrl, t, h, taken, h_next)
+            self.h_next = h_next
             observer(ctrl.t, eqs.split(ts.getSolution(), xq),
                      eqs.split(ts.getSolution2()[1], xv))
 
@@ -144,6 +215,14 @@ class TSAlpha(Integrator):
             ctrl.reaches = False
             ctrl.h_try = taken
         ctrl.accept(None if ctrl.grid else h_next)
+
+    def _function(self, ts, t, U, V, A, F):
+        """The I2Function: the equations' residual, zero in the start-up half steps ALPHA2
+        takes after a restart (:class:`~.alpha2.Alpha2State`)."""
+        if self.alpha2 is not None and self.alpha2.skipping:
+            F.zeroEntries()
+            return
+        self.eqs.function(ts, t, U, V, A, F)
 
     def _step(self, ts, t, h):
         """One TSStep; a diverged TS or a failed callback raises IntegrationError."""
@@ -189,7 +268,7 @@ class TSAlpha(Integrator):
         ts = PETSc.TS().create(comm=self.comm)
         ts.setOptionsPrefix(self.prefix)
         ts.setType(PETSc.TS.Type.ALPHA2)
-        ts.setI2Function(eqs.function, F)
+        ts.setI2Function(self._function, F)
         ts.setI2Jacobian(eqs.jacobian, J, J)
         ts.setTime(0.0)
         ts.setTimeStep(dt)
@@ -257,6 +336,35 @@ class _PositionError:
 
     def accept(self, ts, eqs):
         self.xm1, self.x0, self.h_prev = self.x0, self._x1, self._h
+
+    def state(self, layout) -> dict:
+        """The last two accepted position arrays (or the Taylor data before the first step)
+        and the last step, layout-independent."""
+        def full(a):
+            out = np.zeros(self.mask.size)
+            out[self.mask] = a
+            return layout.gather(out)
+        d = {"x0": full(self.x0), "h_prev": self.h_prev}
+        if self.xm1 is None:
+            d.update(v0=full(self._taylor[0]), a0=full(self._taylor[1]))
+        else:
+            d["xm1"] = full(self.xm1)
+        return d
+
+    @classmethod
+    def restored(cls, model, state, layout):
+        self = cls.__new__(cls)
+        from .collectives import Collectives
+
+        self.coll = Collectives(model.comm)
+        self.mask = position_mask(model)
+        self.work = model.create_vec()
+        part = lambda k: layout.scatter(state[k])[self.mask]          # noqa: E731
+        self.x0 = part("x0")
+        self.h_prev = None if state["h_prev"] is None else float(state["h_prev"])
+        self.xm1 = part("xm1") if "xm1" in state else None
+        self._taylor = None if "xm1" in state else (part("v0"), part("a0"))
+        return self
 
     def destroy(self):
         self.work.destroy()
