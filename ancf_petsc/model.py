@@ -141,6 +141,24 @@ class Model:
         for t in self.terms:
             t.reset_counters()
 
+    def inverted_element(self, x: PETSc.Vec):
+        """(body, element, det J) of the element with the smallest det J ≤ 0 at a quadrature
+        point of the state ``x`` (an inverted element; NaN for non-finite coordinates), or
+        None when every det J > 0; the same answer on every rank (collective: one
+        allgather of one triple)."""
+        def key(hit):                     # NaN first, then the smallest det J
+            return -np.inf if hit[0] != hit[0] else hit[0]
+
+        self.dofmap.gather(x, self.e_fixed_loc, self.e_loc)
+        best = (np.inf, "", -1)
+        for term in self.terms:
+            if hasattr(term, "min_det"):
+                d, el = term.min_det(self.e_loc)
+                best = min(best, (d, term.block.name, el), key=key)
+        if self.comm.getSize() > 1:                  # rank order: the same pick everywhere
+            best = min(self.comm.tompi4py().allgather(best), key=key)
+        return None if best[0] > 0.0 else (best[1], best[2], best[0])
+
     # ------------------------------------------------------------------ output
     def probe_values(self, x: PETSc.Vec) -> np.ndarray:
         """All probe values, identical on every rank; collective (one Allreduce).

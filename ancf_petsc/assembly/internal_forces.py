@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from ..kernels import elastic3d
+from ..kernels import elastic3d, inversion
 from .term import ElementTerm
 
 
@@ -23,8 +23,10 @@ class InternalForces(ElementTerm):
     force_event = PETSc.Log.Event("ANCF_QintForce")
     tangent_event = PETSc.Log.Event("ANCF_QintTangent")
 
-    def __init__(self, name, block, G, wdet, law: int, params, vdim: int, kernels=elastic3d):
+    def __init__(self, name, block, G, wdet, law: int, params, vdim: int, kernels=elastic3d,
+                 first_element: int = 0):
         super().__init__(name, block, vdim)
+        self.first_element = int(first_element)   # body element index of local element 0
         self.kernels = kernels            # kernels.elastic3d or kernels.elastic2d (planar)
         self.G, self.wdet = G, wdet
         self.law, self.params = law, np.asarray(params, dtype=float)
@@ -33,6 +35,12 @@ class InternalForces(ElementTerm):
         """Q_int per element."""
         self.kernels.internal_forces(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
                                      self.params, out)
+
+    def min_det(self, e_loc) -> tuple[float, int]:
+        """(smallest det J over this rank's quadrature points, its element's index in the
+        body) (:mod:`ancf_petsc.kernels.inversion`)."""
+        d, el = inversion.min_det(e_loc.reshape(-1, self.vdim), self.block.conn_nv, self.G)
+        return d, self.first_element + el
 
     def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
         """K += ∂Q_int/∂e (no rate dependence)."""

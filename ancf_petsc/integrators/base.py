@@ -130,6 +130,22 @@ class Integrator(ABC):
             stats.wall_time_s = wall0 + self.coll.max(time.perf_counter() - t0)
         return stats
 
+    def inverted(self, t: float, x) -> str | None:
+        """Why the coordinates ``x`` (a Vec) at time t are not a physical state, or None: an
+        element with det J ≤ 0 at a quadrature point (turned inside out), or non-finite
+        coordinates. Collective; every method checks each step it accepts and rejects the
+        step (retried with a smaller one) or, where no smaller step is allowed, stops the run
+        with this message."""
+        if not any(hasattr(term, "min_det") for term in self.model.terms):
+            return None
+        hit = self.model.inverted_element(x)
+        if hit is None:
+            return None
+        body, el, d = hit
+        what = ("has non-finite coordinates (NaN/Inf)" if d != d else
+                f"inverted (det J = {d:.3g} <= 0 at a quadrature point)")
+        return f"element {el} of body '{body}' {what} at t = {t:.6g} s"
+
     # ------------------------------------------------------------------ checkpoints
     def checkpoint_state(self) -> dict:
         """The state to continue from (collective; call it from the observer). Subclasses add

@@ -65,6 +65,10 @@ class _NonFinite(RuntimeError):
     pass
 
 
+class _Inverted(RuntimeError):
+    """An evaluated state has an inverted element (the attempt is rejected)."""
+
+
 def explicit_adams_parameters(table) -> "Settings":
     """The typed settings of an explicit_adams ``[integrator]`` table (schema defaults where
     a key is absent)."""
@@ -116,7 +120,13 @@ class ExplicitAdams(Integrator):
                 _, h = ctrl.trial(solver.h)
                 ctrl.check_step(h, f"order {solver.k}, {solver.n_rejected} rejected steps")
                 solver.h = h                       # DE attempts exactly the controller's step
-                res = solver.step(lambda tt, yy: self._evaluate(ss, tt, yy))
+                try:
+                    res = solver.step(lambda tt, yy: self._evaluate(ss, tt, yy))
+                except _Inverted as exc:           # before DE accepted anything: retry h/2
+                    solver.h = 0.5 * h
+                    solver.n_rejected += 1
+                    ctrl.reject(str(exc), 0.5)
+                    continue
                 if not res.accepted:
                     ctrl.reject(f"local error {res.error:.3e} > tol = {s.tol:g}",
                                 res.h_next / h)
@@ -156,6 +166,9 @@ class ExplicitAdams(Integrator):
         y, f = ss.evaluate(t, y_guess)
         if not ss.all_finite(y, f):
             raise _NonFinite(f"non-finite state or derivative at t = {t:.6g}")
+        why = self.inverted(t, ss.coordinates(y))
+        if why:
+            raise _Inverted(why)
         return y, f
 
     def _norm(self, rows, y):

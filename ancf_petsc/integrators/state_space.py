@@ -72,6 +72,11 @@ class TLISMNIStateSpace:
         v0.destroy()
         return y
 
+    def coordinates(self, y: np.ndarray):
+        """A Vec holding the coordinates q of y (a work Vec, valid until the next call)."""
+        self._q.setArray(y[:self.n])
+        return self._q
+
     def observe(self, observer, t: float, y: np.ndarray):
         """Call observer(t, q, q̇) with PETSc Vecs holding y."""
         self._q.setArray(y[:self.n])

@@ -80,9 +80,11 @@ class StaticSolver(Integrator):
                 snes.solve(None, x)
                 stats.newton_iterations += snes.getIterationNumber()
                 reason = snes.getConvergedReason()
-                if reason <= 0:
+                why = (f"Newton diverged ({snes_reason(reason)})" if reason <= 0
+                       else self.inverted(t_new, view(x)))
+                if why:
                     x_prev.copy(x)
-                    ctrl.reject(f"Newton diverged (SNES reason {reason})")
+                    ctrl.reject(why)
                     continue
                 ctrl.accept()
                 observer(ctrl.t, view(x), None)
@@ -120,6 +122,15 @@ class StaticSolver(Integrator):
         if self.eqs is not None:
             parts.append(RowLayout(self.eqs.cs).scatter(r["rows"]))
         x.setArray(np.concatenate(parts))
+
+
+def snes_reason(reason: int) -> str:
+    """A SNES converged reason by name, saying what a non-finite residual is."""
+    names = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+    text = f"SNES reason {names.get(reason, 'unknown')} ({reason})"
+    if reason == PETSc.SNES.ConvergedReason.DIVERGED_FUNCTION_NANORINF:
+        text += ": the residual (generalized forces) is not finite (NaN/Inf)"
+    return text
 
 
 class _ConstrainedStatics:

@@ -135,6 +135,9 @@ class TLISMNIAdams(Integrator):
                 try:
                     y_new, f_new, err, outer, p = self._attempt(ss, times, derivs, y, t, h_try,
                                                                  mask, conv_mask, stats)
+                    why = self.inverted(t_new, ss.coordinates(y_new))
+                    if why:
+                        raise _Rejected(why, 0.5)
                 except (_Rejected, TLISMNIError) as rej:
                     reason = rej.reason if isinstance(rej, _Rejected) else f"inner loop: {rej}"
                     if s.fixed_step:

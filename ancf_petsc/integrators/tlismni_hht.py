@@ -220,6 +220,11 @@ class TLISMNIHHT(Integrator):
             while not ctrl.done:
                 t_new, h = ctrl.trial()
                 new, reason = self._attempt(core, st, a, t_new, h, qg, vg, stats)
+                if new is not None:
+                    reason = self.inverted(t_new, new[0].q)
+                    if reason:
+                        core.release(new[0])
+                        new = None
                 if new is None:                              # rejected: retry with h/2
                     ctrl.reject(reason)
                     continue

@@ -187,6 +187,15 @@ class TSAlpha(Integrator):
             taken = ts.getTime() - t
             internal = ts.getStepRejections() - rejected_before
             ctrl.rejected += internal                  # Newton failures retried inside TSStep
+            why = self.inverted(ts.getTime(), eqs.split(ts.getSolution(), xq))
+            if why:                                    # reject; stop where it cannot shrink
+                if ctrl.grid:
+                    raise IntegrationError(self.method, ts.getTime(), taken, why)
+                ts.rollBack()
+                ctrl.h_try = taken
+                ctrl.reject(why, 0.5)
+                h_next = ctrl.h
+                continue
             if estimator is not None:
                 err = estimator.error(ts, eqs, taken, s.tol)
                 factor = SAFETY * max(err, 1e-10) ** -0.5
@@ -236,10 +245,12 @@ class TSAlpha(Integrator):
                                    f"TS step failed: {cause}") from exc
         reason = ts.getConvergedReason()
         if reason < 0:
+            from .static import snes_reason
             raise IntegrationError(self.method, ts.getTime(), ts.getTimeStep(),
                                    f"TS diverged: {_reason_name(reason)} (reason {reason}) "
                                    f"after {ts.getStepRejections()} rejected steps (a failed "
-                                   f"Newton solve retries the step with a smaller one)")
+                                   f"Newton solve retries the step with a smaller one); last "
+                                   f"Newton solve: {snes_reason(ts.getSNES().getConvergedReason())}")
 
     def _consistent_start(self, stats):
         """The TLISMNI core's consistent state (q0, q̇0, q̈0, λ0) at t = 0 (eqs. 18, 19, 17)."""

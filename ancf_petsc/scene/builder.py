@@ -78,7 +78,8 @@ def build_model(scene, comm) -> Model:
         plane = b.table.get("plane")            # planar elements only
         law, params = kernel_law(b.material, plane)
         terms.append(InternalForces(f"internal:{b.name}:{b.material['law']}", dofmap.blocks[b.name],
-                                    G, wdet, law, params, vdim, ELASTIC[vdim]))
+                                    G, wdet, law, params, vdim, ELASTIC[vdim],
+                                    first_element=sl.start))
         damping = damping_law(b.material, plane)
         if damping is not None:
             terms.append(ViscousForces(f"damping:{b.name}:{b.material['damping']}",
