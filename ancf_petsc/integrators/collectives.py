@@ -24,6 +24,9 @@ import math
 
 import numpy as np
 from mpi4py import MPI
+from numba import njit
+
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 
 __all__ = ["Collectives", "reproducible_sum", "fold_sums"]
 
@@ -46,6 +49,34 @@ def fold_sums(x: np.ndarray, M: float, n: int, folds: int = FOLDS) -> np.ndarray
         out[k] = float(np.sum(q))            # exact: multiples of ulp(σ)/2, |Σ| < σ
         r = r - q                            # exact residual, |r| ≤ ulp(σ)/2 = 2^(e−53)
         e = e - 52 + math.ceil(math.log2(2.0 * n))
+    return out
+
+
+@njit(cache=True)
+def fold_sums_rows(x, M, n, folds=FOLDS):
+    """:func:`fold_sums` of every row of the (k, n_local) array ``x`` at once (row maxima
+    ``M``, global count ``n``): (k, folds), the same numbers as row by row (IEEE order: no
+    fastmath, so that q = fl(σ + r) − σ is an exact extraction)."""
+    k, m = x.shape
+    out = np.zeros((k, folds))
+    r = np.empty(m)
+    grow = math.ceil(math.log2(2.0 * n))
+    for i in range(k):
+        if not (M[i] > 0.0 and M[i] < np.inf):     # zero rows; NaN/Inf propagate
+            if not M[i] == 0.0:
+                out[i, 0] = np.sum(x[i])
+            continue
+        e = math.ceil(math.log2(2.0 * n * M[i])) + 1
+        r[:] = x[i]
+        for f in range(folds):
+            s = 2.0 ** e
+            acc = 0.0
+            for j in range(m):
+                q = (s + r[j]) - s
+                acc += q
+                r[j] -= q
+            out[i, f] = acc
+            e = e - 52 + grow
     return out
 
 
@@ -115,5 +146,22 @@ class Collectives:
         return math.sqrt(self.sum(x * x))
 
     def norms2(self, rows: np.ndarray) -> np.ndarray:
-        """Euclidean norms of the rows of a (k, n_local) array (reproducible)."""
-        return np.array([self.norm2(r) for r in np.atleast_2d(rows)])
+        """Euclidean norms of the rows of a (k, n_local) array (reproducible; the same
+        values as :meth:`norm2` row by row, in two reductions for all rows)."""
+        sq = np.atleast_2d(np.asarray(rows, dtype=np.float64)) ** 2
+        k = sq.shape[0]
+        M = sq.max(axis=1, initial=0.0)
+        n = sq.shape[1]
+        if self.size > 1:
+            mx = np.empty_like(M)
+            self.comm.Allreduce(M, mx, op=MPI.MAX)
+            M, n = mx, self.comm.allreduce(n, op=MPI.SUM)
+        parts = fold_sums_rows(sq, np.ascontiguousarray(M), max(n, 1))
+        if self.size > 1:
+            total = np.empty_like(parts)
+            self.comm.Allreduce(parts, total, op=MPI.SUM)
+            parts = total
+        out = np.zeros(k)
+        for j in range(parts.shape[1]):                 # fixed order on every rank
+            out += parts[:, j]
+        return np.sqrt(out)

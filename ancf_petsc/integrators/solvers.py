@@ -96,15 +96,30 @@ class NewtonTest:
     (quadratic convergence, or the geometric rate of a lagged Jacobian). Stiff models reach
     the round-off floor of ‖F‖ (1e-6 N for the §8.4 pendulum at E = 2e11, far above
     rtol ‖F₀‖) after two iterations; PETSc's step test then needs a third whose update is
-    round-off. The prediction ends the iteration there, with the error below stol ‖x‖."""
+    round-off. The prediction ends the iteration there, with the error below stol ‖x‖.
 
-    def __init__(self, settings):
+    With ``coll`` (:class:`~.collectives.Collectives`) the three norms are recomputed as
+    reproducible sums, so the test takes the same decision on any number of ranks (PETSc's
+    VecNorm adds the ranks' partial sums in rank order, whose round-off depends on the
+    partition, issue 13)."""
+
+    def __init__(self, settings, coll=None):
         self.rtol, self.atol = settings.newton_rtol, settings.newton_atol
         self.stol, self.max_it = settings.newton_stol, settings.newton_max_it
+        self.coll = coll
         self.f0 = self.y_prev = None
 
+    def _norms(self, snes, it, norms):
+        if self.coll is None:
+            return norms
+        x = snes.getSolution().getArray(readonly=True)
+        f = snes.getFunction()[0].getArray(readonly=True)
+        y = snes.getSolutionUpdate().getArray(readonly=True) if it else np.zeros_like(x)
+        xn, yn, fn = self.coll.norms2(np.stack([x, y, f]))
+        return xn, (yn if it else norms[1]), fn
+
     def __call__(self, snes, it, norms):
-        xnorm, ynorm, fnorm = norms
+        xnorm, ynorm, fnorm = self._norms(snes, it, norms)
         R = PETSc.SNES.ConvergedReason
         if not fnorm == fnorm or fnorm == float("inf"):
             return R.DIVERGED_FUNCTION_NANORINF
@@ -131,7 +146,8 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int):
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
-    snes.setConvergenceTest(NewtonTest(settings))
+    from .collectives import Collectives
+    snes.setConvergenceTest(NewtonTest(settings, Collectives(snes.getComm())))
     configure_direct(snes.getKSP(), n_global)
 
 

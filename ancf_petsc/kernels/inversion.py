@@ -10,6 +10,7 @@ scratch; the integrators call it once per step (:meth:`ancf_petsc.model.Model.in
 import numpy as np
 from numba import njit
 
+from .. import jit  # noqa: F401  (package cache key: before any @njit)
 from ..materials.invariants import det3
 from .points import gather2, gather3, jacobian2, jacobian3
 
