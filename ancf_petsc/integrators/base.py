@@ -44,6 +44,7 @@ class RunStats:
     method: str
     ranks: int
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0            # process CPU time of the integration (max over ranks)
     steps_accepted: int = 0
     steps_rejected: int = 0
     force_evaluations: int = 0
@@ -99,15 +100,15 @@ class Integrator(ABC):
         self.coll = Collectives(model.comm)
         self.parameters = self.settings.as_dict()
         self._restored = None          # a checkpoint_state() to continue from
-        self._live = None              # (stats, step sizes, t0, earlier wall time) while running
+        self._live = None              # (stats, step sizes, start, earlier wall/CPU time) while running
 
     def run(self, observer=None) -> RunStats:
-        """Integrate; the wall time excludes the one-time JIT compilation (model.warm_up)."""
+        """Integrate; the wall and CPU times exclude the one-time JIT compilation (model.warm_up)."""
         self.model.warm_up()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
         observe = _StepSizes(observer or (lambda t, x, v=None: None))
-        wall0 = 0.0
+        wall0 = cpu0 = 0.0
         if self._restored is not None:
             r = self._restored
             restore_model_counters(self.model, r["model"])
@@ -115,8 +116,8 @@ class Integrator(ABC):
                 if k not in ("method", "ranks"):
                     setattr(stats, k, v)
             observe.t_last, observe.h_min, observe.h_max = r["step_sizes"]
-            wall0 = float(r["wall_time_s"])
-        self._live = (stats, observe, t0, wall0)
+            wall0, cpu0 = float(r["wall_time_s"]), float(r["cpu_time_s"])
+        self._live = (stats, observe, (t0, c0), (wall0, cpu0))
         try:
             # the scene's petsc_options stay in the database for the whole run: solvers read
             # them at set-up and at every (re)factorization
@@ -128,6 +129,7 @@ class Integrator(ABC):
             stats.force_evaluations = self.model.residual_calls
             stats.jacobian_evaluations = self.model.jacobian_calls
             stats.wall_time_s = wall0 + self.coll.max(time.perf_counter() - t0)
+            stats.cpu_time_s = cpu0 + self.coll.max(time.process_time() - c0)
         return stats
 
     def inverted(self, t: float, x) -> str | None:
@@ -150,11 +152,12 @@ class Integrator(ABC):
     def checkpoint_state(self) -> dict:
         """The state to continue from (collective; call it from the observer). Subclasses add
         their own parts to this dict."""
-        stats, observe, t0, wall0 = self._live
+        stats, observe, (t0, c0), (wall0, cpu0) = self._live
         return {"method": self.method, "ranks": self.comm.getSize(), "stats": asdict(stats),
                 "model": model_counters(self.model),
                 "step_sizes": [observe.t_last, observe.h_min, observe.h_max],
-                "wall_time_s": wall0 + self.coll.max(time.perf_counter() - t0)}
+                "wall_time_s": wall0 + self.coll.max(time.perf_counter() - t0),
+                "cpu_time_s": cpu0 + self.coll.max(time.process_time() - c0)}
 
     def restore_state(self, state: dict) -> None:
         """Make the next :meth:`run` continue from ``state`` (a :meth:`checkpoint_state`,
@@ -168,9 +171,7 @@ class Integrator(ABC):
     def consistent_start(self, core, q0, v0, stats):
         """The consistent state at t = 0 from the TLISMNI core, with the initial velocities
         made consistent as the settings ask (``initial_velocity``); records its residuals."""
-        st = (core.projected_state(0.0, q0, v0)
-              if self.settings.initial_velocity == "projection"
-              else core.consistent_state(0.0, q0, v0))
+        st = core.start_state(0.0, q0, v0, self.settings.initial_velocity)
         if core.m:
             stats.initial_residuals = [float(r) for r in core.residuals(0.0, st.q, st.qdot,
                                                                          st.qddot)]

@@ -93,7 +93,7 @@ class ExplicitAdams(Integrator):
         r = self._restored
         try:
             if r is None:
-                y, f = ss.start(ss.initial(), s.initial_velocity == "projection")
+                y, f = ss.start(ss.initial(), s.initial_velocity)
                 if not ss.all_finite(y, f):
                     raise _NonFinite("non-finite initial state or derivative")
                 self._record_start(ss, stats)

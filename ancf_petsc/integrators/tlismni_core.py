@@ -41,17 +41,16 @@ Sign convention: M q̈ + C_qᵀ λ = Q, so the generalized constraint force on t
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from petsc4py import PETSc
 
 from ..assembly.constraint_set import ConstraintSet
 from .augmented_algebra import AugmentedAlgebra
 from .collectives import Collectives
 from .replicated_algebra import ReplicatedAlgebra, SingularBlock
+from .partitioning import best_partition, condition_1norm
 from .solvers import DirectSolver
 
 __all__ = ["TLISMNICore", "ConsistentState", "TLISMNIError", "condition_1norm"]
@@ -74,20 +73,6 @@ class ConsistentState:
     repartitioned: int      # repartitions during this call
     C_norm: float           # ‖C‖∞ at the returned q
     cond: float             # condition estimate of C_qd at the guess (1-norm)
-
-
-def condition_1norm(B):
-    """1-norm condition estimate of a square dense matrix (inf if singular)."""
-    if B.shape[0] == 0:
-        return 1.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        lu, _ = scipy.linalg.lu_factor(B, check_finite=False)
-    if not np.all(np.isfinite(lu)) or np.any(np.diag(lu) == 0.0):
-        return np.inf
-    anorm = np.abs(B).sum(axis=0).max()
-    rcond, info = scipy.linalg.lapack.dgecon(lu, anorm, norm="1")
-    return np.inf if (info != 0 or rcond <= 0.0) else 1.0 / rcond
 
 
 class TLISMNICore:
@@ -205,18 +190,7 @@ class TLISMNICore:
         msg = None
         if self.rank == 0:
             try:
-                if self.m == 0:
-                    dep, cond = np.zeros(0, np.int64), 1.0
-                else:
-                    nat = np.argsort(self.cs.free_coord)          # columns by coordinate id
-                    R, P = scipy.linalg.qr(A[:, nat], mode="r", pivoting=True)
-                    piv = np.abs(np.diag(R))
-                    rank = int(np.sum(piv > self.rank_tol * max(piv[0], np.finfo(float).tiny)))
-                    if rank < self.m:
-                        raise TLISMNIError(f"constraint Jacobian has rank {rank} < m = {self.m} "
-                                           "(redundant or conflicting constraints)")
-                    dep = np.sort(nat[P[:self.m]])
-                    cond = condition_1norm(A[:, dep])
+                dep, cond = best_partition(A, self.cs.free_coord, self.m, self.rank_tol)
                 msg = ("ok", dep, cond)
             except Exception as exc:           # noqa: BLE001 - re-raised on every rank
                 msg = ("error", repr(exc), None)
@@ -433,10 +407,19 @@ class TLISMNICore:
                         "augmented system from now on", comm=self.comm)
         return True
 
-    def projected_state(self, t, q_guess, v0) -> ConsistentState:
+    def projected_state(self, t, q_guess, v0, rigid: bool = False) -> ConsistentState:
         """:meth:`consistent_state` with the velocities v0 projected onto the velocity
-        constraints (:meth:`project_velocities`) instead of eq. 19: the start of a run."""
-        return self._state(t, q_guess, v0, True)
+        constraints (:meth:`project_velocities`) instead of eq. 19: the start of a run. With
+        ``rigid``, v0 is first completed by the rigid motion of the bodies that the
+        constraints ask for (:mod:`.rigid_start`)."""
+        return self._state(t, q_guess, v0, "rigid" if rigid else "projection")
+
+    def start_state(self, t, q_guess, v0, mode: str) -> ConsistentState:
+        """The consistent state a run starts from; ``mode`` is the scene's
+        ``initial_velocity``: "rigid", "projection" or "independent" (eq. 19)."""
+        if mode == "independent":
+            return self.consistent_state(t, q_guess, v0)
+        return self.projected_state(t, q_guess, v0, rigid=mode == "rigid")
 
     def consistent_state(self, t, q_guess, qdot_guess) -> ConsistentState:
         """Full consistent (q, q̇, q̈, λ) at time t (eqs. 18, 19, 17). Collective.
@@ -445,7 +428,7 @@ class TLISMNICore:
         Newton start). ``qdot_guess``: a free-coordinate Vec whose independent entries are
         used. The state's Vecs come from the pool: :meth:`release` them when done.
         """
-        return self._state(t, q_guess, qdot_guess, False)
+        return self._state(t, q_guess, qdot_guess, None)
 
     def _state(self, t, q_guess, qdot_guess, project) -> ConsistentState:
         self.calls += 1
@@ -455,7 +438,11 @@ class TLISMNICore:
                 return self._unconstrained_state(t, q_guess, qdot_guess, q, v, a, lam)
             if project:
                 q, it, rep, cn, qn = self.positions(t, q_guess, out=q)
-                self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
+                if project == "rigid":
+                    from .rigid_start import rigid_velocities
+                    rigid_velocities(self, t, q, qdot_guess, qn, out=v)
+                else:
+                    self.project_velocities(t, q, qdot_guess, qs=qn, out=v)
                 self.accelerations(t, q, v, qs=qn, out=a, lam=lam)
                 return ConsistentState(t, q, v, a, lam, it, rep, cn, self.cond)
             fast = self._constant_path()

@@ -32,8 +32,13 @@ SPANS = {
 TOL = 1e-6                  # TLISMNI/Adams and explicit Adams error tolerance (as in §8.4)
 HHT_C = 0.5                 # TLISMNI/HHT: dt = HHT_C / omega_max (outer-loop convergence)
 TS_FILTER = {"rho_infinity": 0.54, "steps_per_period": 20}   # TS alpha as a filter (HHT α = −0.3)
+TS_TOL = 1e-5               # adaptive TS alpha (issue 10): local error on the node positions [m]
 
 METHODS = ("ts_alpha", "tlismni_adams", "explicit_adams", "tlismni_hht")
+CPU_METHODS = METHODS + ("ts_alpha_adaptive",)
+"""The damped-vs-undamped CPU tables add adaptive TS alpha: with error control, damping that
+removes the high-frequency content lets the step grow (the paper's claim needs a step that
+can)."""
 
 
 @dataclass
@@ -67,6 +72,9 @@ def method_table(ctx, method, t_end, scene, sets=(), ts_dt=None):
     """(integrator override, description) of a method with the reproduction's settings."""
     if method == "ts_alpha":
         return integrator("ts_alpha", t_end, ts_dt, rho_infinity=1.0), f"dt = {ts_dt:g} s"
+    if method == "ts_alpha_adaptive":
+        return (integrator("ts_alpha", t_end, None, rho_infinity=1.0, tol=TS_TOL),
+                f"tol = {TS_TOL:g} m")
     if method in ("tlismni_adams", "explicit_adams"):
         return integrator(method, t_end, 1e-6, tol=TOL), f"tol = {TOL:g}"
     w = ctx.omega_max(scene, sets)
@@ -74,8 +82,8 @@ def method_table(ctx, method, t_end, scene, sets=(), ts_dt=None):
     return integrator("tlismni_hht", t_end, dt, alpha=-0.3), f"α = −0.3, dt = {dt:.2g} s"
 
 
-def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, mumps=False, methods=METHODS):
-    """Every method × every damping variant over ``t_end``: CPU (wall time of the
+def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, methods=CPU_METHODS):
+    """Every method × every damping variant over ``t_end``: CPU (process CPU time of the
     integration), steps, force evaluations, and damped / undamped per method. Writes
     ``<name>.md`` and ``<name>.json``; returns (path, rows)."""
     rows = []
@@ -83,14 +91,14 @@ def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, mumps=False, meth
         for vname, (vscene, vsets) in variants.items():
             integ, desc = method_table(ctx, method, t_end, vscene, vsets, ts_dt)
             r = ctx.runner.run(f"{name}_{method}_{vname}", vscene,
-                               list(vsets) + [f"integrator={integ}"], mumps=mumps)
+                               list(vsets) + [f"integrator={integ}"])
             rows.append({"method": method, "variant": vname, "settings": desc,
-                         **{k: r.get(k) for k in ("wall_time_s", "steps_accepted",
+                         **{k: r.get(k) for k in ("cpu_time_s", "wall_time_s", "steps_accepted",
                                                   "steps_rejected", "force_evaluations",
                                                   "step_size_max", "error")}})
     names = list(variants)
     lines = [f"### {title}", "",
-             f"Simulated time {t_end:g} s; CPU = wall time of the integration (one core). "
+             f"Simulated time {t_end:g} s; CPU = process CPU time of the integration. "
              "Ratio = " + f"{names[1]} / {names[0]}.", "",
              "| method | settings | " + " | ".join(f"CPU {v} [s] | steps {v}" for v in names)
              + " | ratio |", "|---" * (3 + 2 * len(names)) + "|"]
@@ -99,9 +107,9 @@ def cpu_table(ctx, name, title, scene, variants, t_end, ts_dt, mumps=False, meth
         cells = []
         for r in rr:
             cells += ([f"failed: {r['error']}", "-"] if r["error"] else
-                      [f"{r['wall_time_s']:.3g}", f"{r['steps_accepted']}"])
+                      [f"{r['cpu_time_s']:.3g}", f"{r['steps_accepted']}"])
         ratio = ("-" if any(r["error"] for r in rr) else
-                 f"{rr[1]['wall_time_s'] / rr[0]['wall_time_s']:.2f}")
+                 f"{rr[1]['cpu_time_s'] / rr[0]['cpu_time_s']:.2f}")
         lines.append(f"| {plots.METHOD_NAMES[method]} | {rr[0]['settings']} | "
                      + " | ".join(cells) + f" | {ratio} |")
     path = ctx.out / f"{name}.md"
@@ -115,7 +123,7 @@ def _ratios(rows):
     for m in {r["method"] for r in rows}:
         rr = [r for r in rows if r["method"] == m]
         if not any(r["error"] for r in rr):
-            out[m] = rr[1]["wall_time_s"] / rr[0]["wall_time_s"]
+            out[m] = rr[1]["cpu_time_s"] / rr[0]["cpu_time_s"]
     return out
 
 
@@ -169,7 +177,7 @@ def cantilever(ctx):
                 late = t > t[-1] - 0.1 * t[-1]
                 claims[name] = {"final_m": float(z[-1]), "late_mean_m": float(z[late].mean()),
                                 "late_ptp_m": float(np.ptp(z[late])),
-                                "wall_time_s": float(f.attrs["wall_time_s"])}
+                                "cpu_time_s": float(f.attrs["cpu_time_s"])}
         figs = [str(out / "fig10_quasi_static.png"), str(out / "fig11_dynamic.png")]
     return {"figures": figs, "tables": [], "claims": claims}
 
@@ -220,7 +228,7 @@ def pendulum_moving_base(ctx):
     for (law, damp), r in runs.items():
         if r["error"]:
             continue
-        c = claims.setdefault(f"{law}_{damp}", {"wall_time_s": r["wall_time_s"]})
+        c = claims.setdefault(f"{law}_{damp}", {"cpu_time_s": r["cpu_time_s"]})
         for probe in ("det_J", "r_y"):
             for a, b in ((0.0, 0.02), (0.06, 0.08), (T - 0.02, T)):
                 mean, ptp = plots.window_stats(r["output"], probe, 0, a, b)
@@ -247,7 +255,7 @@ def pendulum_moving_base(ctx):
 def tire(ctx):
     """§8.3 (Fig. 17, CPU damped vs undamped, mesh convergence)."""
     T = ctx.span("8.3_fig")
-    runs = {d: ctx.runner.run(f"p83_{d}", s, [f"integrator.t_end={T}"], mumps=True)
+    runs = {d: ctx.runner.run(f"p83_{d}", s, [f"integrator.t_end={T}"])
             for d, s in (("damped", "tire_pressurization"),
                          ("undamped", "tire_pressurization_undamped"))}
     conv_dir = ctx.out / "tire_convergence"
@@ -282,12 +290,12 @@ def tire(ctx):
             t, y = plots.probe(r["output"], "node1")
             late = t >= T - 0.02
             claims[d] = {"late_max_deviation_rel": float(np.abs(y[late] - static).max() / static),
-                         "late_mean_m": float(y[late].mean()), "wall_time_s": r["wall_time_s"]}
+                         "late_mean_m": float(y[late].mean()), "cpu_time_s": r["cpu_time_s"]}
     table, rows = cpu_table(
         ctx, "cpu_8_3", "§8.3 tire pressurization: CPU undamped vs damped (μ = 1000 Pa s)",
         "tire_pressurization", {"undamped": ("tire_pressurization_undamped", ()),
                                 "damped": ("tire_pressurization", ())},
-        ctx.span("8.3_cpu"), 1e-4, mumps=True)
+        ctx.span("8.3_cpu"), 1e-4)
     claims["cpu_ratio_damped_undamped"] = _ratios(rows)
     return {"figures": figs, "tables": [table, str(conv_md)], "claims": claims}
 
@@ -297,9 +305,10 @@ def _comparison_runs(ctx, prefix, scene, material, T, viscosity, filter_dt, T_da
                      ts_dt=None):
     """The runs of Figs. 20/21 (§8.4) and 24–26 (§8.5) over T: explicit Adams, TLISMNI/Adams,
     TLISMNI/HHT, TLISMNI/Adams with Navier–Stokes damping (over ``T_damped``, default T: its
-    step can be bounded by the viscous eigenvalues), TS alpha with ρ∞ = 0.54 at a large step
-    (the HHT-type filter at a step where it filters) and, with ``ts_dt``, the damped solution
-    by TS alpha (ρ∞ = 1) over T."""
+    step can be bounded by the viscous eigenvalues), at a large step ``filter_dt`` (where
+    α = −0.3 filters) TLISMNI/HHT with the Newton outer loop (issue 10, not bounded by
+    ω_max) and TS alpha with ρ∞ = 0.54 (the same high-frequency dissipation), and, with
+    ``ts_dt``, the damped solution by TS alpha (ρ∞ = 1) over T."""
     damped = [f"materials.{material}.damping=navier_stokes",
               f"materials.{material}.viscosity={viscosity!r}"]
     runs, desc = {}, {}
@@ -310,6 +319,9 @@ def _comparison_runs(ctx, prefix, scene, material, T, viscosity, filter_dt, T_da
         integ, d = method_table(ctx, method, span, scene)
         runs[key] = ctx.runner.run(f"{prefix}_{key}", scene, extra + [f"integrator={integ}"])
         desc[key] = d + ("" if span == T else f", to {span:g} s")
+    integ = integrator("tlismni_hht", T, filter_dt, alpha=-0.3, outer="newton")
+    runs["hht_newton"] = ctx.runner.run(f"{prefix}_hht_newton", scene, [f"integrator={integ}"])
+    desc["hht_newton"] = f"α = −0.3, Newton outer loop, dt = {filter_dt:g} s"
     integ = integrator("ts_alpha", T, filter_dt, rho_infinity=TS_FILTER["rho_infinity"])
     runs["ts_filter"] = ctx.runner.run(f"{prefix}_ts_filter", scene, [f"integrator={integ}"])
     desc["ts_filter"] = f"ρ∞ = 0.54, dt = {filter_dt:g} s"
@@ -358,6 +370,7 @@ def planar_pendulum(ctx):
     L = {"explicit": label("explicit_adams", "undamped", desc["explicit"]),
          "adams": label("tlismni_adams", "undamped", desc["adams"]),
          "hht": label("tlismni_hht", "undamped", desc["hht"]),
+         "hht_newton": label("tlismni_hht", "undamped", desc["hht_newton"]),
          "adams_damped": label("tlismni_adams", "damped μ = 2e5 Pa s", desc["adams_damped"]),
          "ts_filter": label("ts_alpha", "undamped", desc["ts_filter"])}
     mid = lambda k: {"file": ok(runs[k]), "probe": "midpoint", "column": "transverse",  # noqa
@@ -369,21 +382,22 @@ def planar_pendulum(ctx):
                             "8 beam2d elements, Hooke plane stress; Fig. 19 definition.",
                             xlim=(0, t20)),
             plots.time_plot(ctx.out / "fig21_pendulum.png",
-                            [mid("hht"), mid("adams"), mid("adams_damped"), mid("ts_filter")],
+                            [mid("hht"), mid("hht_newton"), mid("adams"), mid("adams_damped"),
+                             mid("ts_filter")],
                             "midpoint transverse deformation [m]",
                             "Fig. 21: planar pendulum midpoint transverse deformation (§8.4)",
-                            "TLISMNI/HHT's outer loop converges only for omega_max h < 1.8, so "
-                            "its step (0.5/omega_max) is far too small for alpha = -0.3 to damp "
-                            "the bending modes (about 0.9 and 3.5 kHz); TS alpha with the same "
-                            "high-frequency dissipation (rho_inf = 0.54) at a step of 2.5e-4 s "
-                            "does filter them.")]
+                            "TLISMNI/HHT's functional outer loop converges only for omega_max h "
+                            "< 1.8, so its step (0.5/omega_max) is far too small for alpha = -0.3 "
+                            "to damp the bending modes (0.92 and 2.9 kHz); with the Newton outer "
+                            "loop it takes dt = 2.5e-4 s (omega_1 h = 1.45), as TS alpha with the "
+                            "same high-frequency dissipation (rho_inf = 0.54).")]
     claims = {"t_end": T, "young": 2e11}
     if not (runs["explicit"]["error"] or runs["adams"]["error"]):
         claims["fig20_adams_vs_explicit_rel"] = _agreement(runs["adams"]["output"],
                                                            runs["explicit"]["output"])
     for k, r in runs.items():
         if r["error"] is None:
-            claims[k] = {"wall_time_s": r["wall_time_s"], "steps": r["steps_accepted"],
+            claims[k] = {"cpu_time_s": r["cpu_time_s"], "steps": r["steps_accepted"],
                          "late_ptp_transverse": _late_ptp(r["output"], T / 2),
                          "bending_rms_second_half": oscillation(r["output"], 1 / 897.0, T / 2)}
     return {"figures": figs, "tables": [], "claims": claims}
@@ -397,6 +411,7 @@ def slider_crank(ctx):
     L = {"explicit": label("explicit_adams", "undamped", desc["explicit"]),
          "adams": label("tlismni_adams", "undamped", desc["adams"]),
          "hht": label("tlismni_hht", "undamped", desc["hht"]),
+         "hht_newton": label("tlismni_hht", "undamped", desc["hht_newton"]),
          "adams_damped": label("tlismni_adams", "damped μ = 2e6 Pa s", desc["adams_damped"]),
          "ts_filter": label("ts_alpha", "undamped", desc["ts_filter"]),
          "ts_damped": label("ts_alpha", "damped μ = 2e6 Pa s", desc["ts_damped"])}
@@ -411,14 +426,14 @@ def slider_crank(ctx):
     for fig, col, what in (("fig25_crank_transverse.png", "transverse", "Fig. 25"),
                            ("fig26_crank_axial.png", "axial", "Fig. 26")):
         figs.append(plots.time_plot(
-            ctx.out / fig, [cur(k, col) for k in ("adams", "hht", "adams_damped", "ts_damped",
-                                                  "ts_filter")],
+            ctx.out / fig, [cur(k, col) for k in ("adams", "hht", "hht_newton", "adams_damped",
+                                                  "ts_damped", "ts_filter")],
             f"midpoint {col} deformation [m]",
             f"{what}: slider crank, connecting-rod midpoint {col} deformation (§8.5)",
             cap + " TLISMNI/HHT at its convergence-bounded step does not filter the 4 Hz mode "
-            "(alpha = -0.3 damps a mode by about -alpha(1+alpha)^2 (omega h)^3/8 per step); TS "
-            "alpha with the same rho_inf = 0.54 at dt = 0.01 s (omega_1 h = 0.25) damps it a "
-            "little. With mu = 2e6 Pa s the functional iteration of TLISMNI/Adams is bounded by "
+            "(alpha = -0.3 damps a mode by about -alpha(1+alpha)^2 (omega h)^3/8 per step); with "
+            "the Newton outer loop, and TS alpha with the same rho_inf = 0.54, at dt = 0.01 s "
+            "(omega_1 h = 0.25) it is damped a little. With mu = 2e6 Pa s the functional iteration of TLISMNI/Adams is bounded by "
             "the viscous eigenvalues (steps < 1e-6 s): it is run over a shorter span, and TS "
             "alpha gives the damped solution over the whole span."))
     claims = {"t_end": T, "young": 2e8}
@@ -427,7 +442,7 @@ def slider_crank(ctx):
                                                            runs["explicit"]["output"])
     for k, r in runs.items():
         if r["error"] is None:
-            claims[k] = {"wall_time_s": r["wall_time_s"], "steps": r["steps_accepted"],
+            claims[k] = {"cpu_time_s": r["cpu_time_s"], "steps": r["steps_accepted"],
                          "repartitions": r.get("repartitions"),
                          "late_ptp_transverse": _late_ptp(r["output"], T / 2),
                          "bending_rms_after_0.25s": oscillation(r["output"], 0.25, 0.25),
@@ -462,10 +477,10 @@ def cpu_over_young(ctx, fig, scene, title, t_key, quick_young=("2e6", "2e8")):
         x, y = series.setdefault(plots.METHOD_NAMES[r["method"]], ([], []))
         if r["error"] is None:
             x.append(r["young"])
-            y.append(r["wall_time_s"])
+            y.append(r["cpu_time_s"])
     png = plots.loglog_plot(ctx.out / fig, series, "Young's modulus E [Pa]",
                             f"CPU time [s] for {data['t_end']:g} s of simulation", title,
-                            "Wall time of the integration, one core, this 2-core VM (shared). "
+                            "Process CPU time of the integration, this 2-core VM (shared). "
                             "Step rules: scripts/bench_pendulum.py. Failed runs: "
                             + (", ".join(f"{r['method']} at {r['young']:g}" for r in data["runs"]
                                          if r["error"]) or "none") + ".")
@@ -477,7 +492,7 @@ def cpu_over_young(ctx, fig, scene, title, t_key, quick_young=("2e6", "2e8")):
     by_e = {}
     for r in data["runs"]:
         by_e.setdefault(r["young"], {})[plots.METHOD_NAMES[r["method"]]] = (
-            None if r["error"] else r["wall_time_s"])
+            None if r["error"] else r["cpu_time_s"])
     for e, cells in sorted(by_e.items()):
         ex, ad = cells.get("explicit Adams"), cells.get("TLISMNI/Adams")
         lines.append(f"| {e:g} | " + " | ".join("failed" if cells.get(m) is None else
