@@ -105,7 +105,7 @@ def restore_core(core, state: dict):
     if np.any(dep < 0) or dep.size != core.m:
         raise ValueError("the checkpoint's coordinate partition does not fit this model")
     if core.m:
-        core._set_partition(dep)
+        core.restore_partition(dep)
     core.cond = float(state["cond"])
     core.calls, core.newton_iterations = int(state["calls"]), int(state["newton_iterations"])
     core.repartitions = int(state["repartitions"])

@@ -97,14 +97,10 @@ class Kinematic(Integrator):
 
     def _resume(self, core, ctrl):
         from .checkpointing import RowLayout, restore_core
-        from .tlismni_core import ConsistentState
 
         r, L = self._restored, self.layout
         L.check(r["coordinates"])
         ctrl.restore(r["controller"])
         restore_core(core, r["core"])
-        q, v, a, lam = core._vecs()
-        for vec, k in ((q, "q"), (v, "qdot"), (a, "qddot")):
-            vec.setArray(L.scatter(r[k]))
-        lam.setArray(RowLayout(core.cs).scatter(r["lam"]))
-        return ConsistentState(ctrl.t, q, v, a, lam, 0, 0, 0.0, core.cond)
+        return core.state_from(ctrl.t, *(L.scatter(r[k]) for k in ("q", "qdot", "qddot")),
+                               RowLayout(core.cs).scatter(r["lam"]))

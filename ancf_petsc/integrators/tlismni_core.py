@@ -169,6 +169,18 @@ class TLISMNICore:
             self._pool.append((st.q, st.qdot, st.qddot, st.lam))
 
     # ------------------------------------------------------------------ partitioning
+    def restore_partition(self, dependent):
+        """Adopt the dependent set ``dependent`` (free-equation indices) without a QR: the
+        partition a checkpoint recorded."""
+        self._set_partition(dependent)
+
+    def state_from(self, t, q, qdot, qddot, lam) -> "ConsistentState":
+        """A state in pool Vecs from owned arrays (a checkpoint's; :meth:`release` it)."""
+        vecs = self._vecs()
+        for vec, a in zip(vecs, (q, qdot, qddot, lam)):
+            vec.setArray(a)
+        return ConsistentState(t, *vecs, 0, 0, 0.0, self.cond)
+
     def _set_partition(self, dep):
         dep = np.sort(np.asarray(dep, dtype=np.int64))
         mask = np.zeros(self.n, dtype=bool)

@@ -268,17 +268,12 @@ class TLISMNIHHT(Integrator):
 
     def _resume(self, core, ctrl):
         """(accepted state, a_n) from the checkpoint being restored."""
-        from .tlismni_core import ConsistentState
-
         r, L = self._restored, self.layout
         L.check(r["coordinates"])
         ctrl.restore(r["controller"])
         restore_core(core, r["core"])
-        q, v, acc, lam = core._vecs()
-        for vec, key in ((q, "q"), (v, "qdot"), (acc, "qddot")):
-            vec.setArray(L.scatter(r[key]))
-        lam.setArray(RowLayout(core.cs).scatter(r["lam"]))
-        st = ConsistentState(ctrl.t, q, v, acc, lam, 0, 0, 0.0, core.cond)
+        st = core.state_from(ctrl.t, *(L.scatter(r[k]) for k in ("q", "qdot", "qddot")),
+                             RowLayout(core.cs).scatter(r["lam"]))
         return st, L.scatter(r["a"])
 
     def _attempt(self, core, st, a, t_new, h, qg, vg, stats):

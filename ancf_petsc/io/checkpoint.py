@@ -227,7 +227,10 @@ class Checkpoints:
         return self.write(t)
 
     def write(self, t: float) -> str | None:
-        """Gather the state and write it; returns None or (rank 0) why it failed."""
+        """Gather the state and write it; returns None or (rank 0) why it failed. Nothing is
+        written before the first step (a restart from t = 0 is a new run)."""
+        if self.recorder.calls <= 1:
+            return None
         state = {"integrator": self.integ.checkpoint_state(),
                  "recorder": self.recorder.checkpoint_state()}
         problem = None

@@ -4,10 +4,14 @@ Every integrator calls ``observer(t, x, v)`` on every rank at t = 0 and after ev
 step. :class:`ProbeRecorder` evaluates the probes there (collective: every rank), keeps every
 ``every``-th row and the last one, hands the rows to the :class:`~.stream.ResultStream` on
 rank 0, draws the progress bar and asks :class:`~.interrupt.StopRequests` whether all ranks
-must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step).
+must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step). With
+the run's :class:`~.checkpoint.Checkpoints` attached (``checkpoints``) it writes the periodic
+checkpoints and, when a signal stops the run, one more at the step where it stops.
 """
 
 from __future__ import annotations
+
+import sys
 
 import numpy as np
 
@@ -62,7 +66,6 @@ class ProbeRecorder:
                 if self.checkpoints is not None and exc.signum is not None:
                     problem = self.checkpoints.write(t)
                     if problem:
-                        import sys
                         print(f"ancf-petsc: {problem}", file=sys.stderr)
                 raise
 
