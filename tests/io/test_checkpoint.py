@@ -194,7 +194,7 @@ def test_checkpoints_move_between_rank_counts(tmp_path, capsys, case):
     closely as runs on 1 and 2 ranks agree with each other (their LU factorizations differ:
     PETSc's serial LU against MUMPS; measured ~5e-12 relative on the tip, docs/notes.md)."""
     scene, extra, _ = CASES[case]
-    extra, every = [a.replace("0.05", "0.03") for a in extra], 0.02
+    extra, every = [a.replace("0.05", "0.02") for a in extra], 0.012
     scene = str(example(scene))
     one, two = tmp_path / "one.h5", tmp_path / "two.h5"
     assert run(capsys, scene, one, extra + ["--set", f"output.checkpoint_every={every}"])[0] == 0
