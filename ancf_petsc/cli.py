@@ -66,7 +66,6 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out: (), modal=Fal
     output path before any work.
 
     Returns (scene, out) or an exit status."""
-    from .io.results import check_output_path
     from .scene import SceneError, load_scene
     from .scene.estimate import check_memory
 
@@ -85,10 +84,23 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out: (), modal=Fal
     if problem:
         return _fail(problem, 2)
     out = args.out or default_out(scene)
-    problem = _world().bcast(check_output_path(out, *side_files(out)) if _rank() == 0 else None)
+    problem = _world().bcast(_check_out(out, side_files(out), scene) if _rank() == 0 else None)
     if problem:
         return _fail(f"cannot write results to {out!r}: {problem}", 2)
     return scene, out
+
+
+def _check_out(out, side_files, scene):
+    """Why the result file, its side files or (with fields) its XDMF files cannot be written."""
+    from .io.fields import check_xdmf_path, xdmf_path
+    from .io.results import check_output_path
+    from .io.stream import partial_path
+
+    problem = check_output_path(out, *side_files)
+    if problem is None and scene.data["output"].get("fields"):
+        for p in (xdmf_path(out), xdmf_path(partial_path(out))):
+            problem = problem or check_xdmf_path(p)
+    return problem
 
 
 def run(args, petsc_args) -> int:
@@ -152,8 +164,12 @@ def _integrate(args, scene, model, integ, stream) -> int:
     t0 = time.perf_counter()
     stats, reason, status = None, "", 0
     with StopRequests(_world(), on_signal=stream.mark if stream is not None else None) as stop:
+        fields = scene.data["output"].get("fields")
+        if fields:
+            from .io.fields import FieldRecorder
+            fields = FieldRecorder(model, fields["every"], stream, stop)
         rec = ProbeRecorder(model, scene.data["output"]["every"], progress, stream, stop,
-                            memory=False)
+                            memory=False, fields=fields or None)
         try:
             stats = integ.run(rec)
         except Exception as exc:
@@ -185,6 +201,9 @@ def _close(stream, summary, integ, rec, status) -> int:
         attrs.update(summary_attributes(summary))
         try:
             path = stream.close(complete, summary.get("reason", ""), attrs)
+            if rec.fields is not None:
+                from .io.fields import write_xdmf
+                summary["xdmf"] = write_xdmf(path)
         except OSError as exc:
             status = _fail(f"could not finish the result file {stream.path!r}: {exc}", 1)
             complete = False

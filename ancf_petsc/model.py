@@ -175,6 +175,48 @@ class Model:
         self.comm.tompi4py().Allreduce(out, total)
         return total
 
+    def field_cells(self) -> list[tuple[str, str, np.ndarray]]:
+        """The cells of field output (:mod:`.io.fields`): (body, element family, global node
+        connectivity (n_el, nodes_per_element)) of every ANCF body, in body order."""
+        return [(b.name, b.element.NAME, b.conn + b.node_offset)
+                for b in self.bodies if not b.rigid]
+
+    def field_values(self, x: PETSc.Vec):
+        """Nodal positions r of every node (n_nodes, vdim) and the element measures
+        (:mod:`.kernels.measures`: mean det J, mean ‖ε‖) of every cell of
+        :meth:`field_cells` (n_cells, 2), gathered on rank 0 (None elsewhere). Each rank
+        contributes its owned nodes and its elements. Collective."""
+        from .kernels.measures import MEASURES
+
+        dm = self.dofmap
+        dpn, vdim = dm.dofs_per_node, dm.vdim
+        dm.gather(x, self.e_fixed_loc, self.e_loc)
+        owned = np.flatnonzero(dm.partition.owner[dm.local_nodes] == dm.partition.rank)
+        nodes = dm.local_nodes[owned]
+        r = self.e_loc.reshape(-1, dpn)[owned, :vdim]
+        internal = {t.block.name: t for t in self.terms if hasattr(t, "G") and t.kind == "internal"}
+        cells, first, offset = [], [], 0
+        for k, (name, _, conn) in enumerate(self.field_cells()):
+            sl = dm.partition.el_slices[k]
+            term = internal[name]
+            out = np.zeros((len(term.block), 2))
+            if len(out):
+                MEASURES[vdim](self.e_loc.reshape(-1, vdim), term.block.conn_nv, term.G,
+                               term.wdet, out)
+            cells.append(out)
+            first.append(offset + sl.start)
+            offset += len(conn)
+        parts = self.comm.tompi4py().gather((nodes, r, first, cells), root=0)
+        if parts is None:
+            return None
+        positions = np.full((dm.n_nodes, vdim), np.nan)
+        measures = np.full((offset, 2), np.nan)
+        for nodes, r, first, cells in parts:
+            positions[nodes] = r
+            for f, c in zip(first, cells):
+                measures[f: f + len(c)] = c
+        return positions, measures
+
     def jacobian_values(self, t, x, xdot, shift_v: float, shift_a: float) -> np.ndarray:
         """COO values of J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M on ``dofmap.coo_pattern()``,
         without a Mat (for integrators embedding J in a larger matrix, e.g. ts_alpha's

@@ -19,12 +19,14 @@ class ProbeRecorder:
 
     ``stream`` is the run's :class:`~.stream.ResultStream` on rank 0; without one the rows
     are kept in memory (:meth:`arrays`) unless ``memory`` is False (the other ranks of a
-    run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks).
+    run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks);
+    ``fields`` an optional :class:`~.fields.FieldRecorder` called with every observed state.
     """
 
     def __init__(self, model, every: int = 1, progress=None, stream=None, stop=None,
-                 memory: bool = True):
+                 memory: bool = True, fields=None):
         self.model, self.every, self.progress = model, max(1, int(every)), progress
+        self.fields = fields
         self.stream, self.stop = stream, stop
         self.probes = list(model.probes)
         self.calls = 0                 # observer calls: t = 0 and every accepted step
@@ -49,6 +51,8 @@ class ProbeRecorder:
             self._last = None
         else:
             self._last = (t, vals)
+        if self.fields is not None:
+            self.fields(t, x, v)                # collective
         if self.progress is not None:
             self.progress(t)
         if self.stop is not None:
@@ -77,6 +81,8 @@ class ProbeRecorder:
         if self._last is not None:
             self._record(*self._last)
             self._last = None
+        if self.fields is not None:
+            self.fields.finish()                # collective
 
     @property
     def steps_accepted(self) -> int:

@@ -115,6 +115,21 @@ class ResultStream:
         self.series[name] = _Series(ds)
         self.file.flush()
 
+    def write_snapshot(self, datasets: dict, rows: dict | None = None):
+        """Write whole datasets ``{name: (array, attrs)}`` (a field snapshot, :mod:`.fields`),
+        append one row to each series in ``rows``, and flush: the snapshot is on disk when
+        this returns, like the rows of a flush."""
+        self._busy = True
+        try:
+            for name, (data, attrs) in datasets.items():
+                ds = self.file.create_dataset(name, data=data)
+                write_attributes(ds, attrs or {})
+            for name, row in (rows or {}).items():
+                self.series[name].rows.append(row)
+            self._flush()
+        finally:
+            self._busy = False
+
     def append(self, rows: dict):
         """Append one row to each named series (``{"time": t, "probes/tip": [x, y, z]}``);
         flushes when :data:`FLUSH_ROWS` rows are pending or :data:`FLUSH_SECONDS` have passed

@@ -164,8 +164,27 @@ class _Options(Kind):
         return out
 
 
+class _FieldsOutput(Kind):
+    """The field-output table of ``[output]``: ``{every = N}``, N >= 1 (io.fields)."""
+
+    name = "table {every = int}"
+
+    def coerce(self, value, key):
+        if not isinstance(value, dict):
+            raise _type_error(key, self.name, value)
+        unknown = sorted(set(value) - {"every"})
+        if unknown:
+            raise SceneError(f"{key}.{unknown[0]}", "unknown key (valid keys: every)")
+        every = value.get("every", 1)
+        if isinstance(every, bool) or not isinstance(every, int):
+            raise _type_error(f"{key}.every", "int", every)
+        if every < 1:
+            raise SceneError(f"{key}.every", f"must be >= 1 (got {every})")
+        return {"every": every}
+
+
 STRING, IDENT, FLOAT, INT, BOOL = _String(), _Identifier(), _Float(), _Int(), _Bool()
-OPTIONS, SPACE = _Options(), _Space()
+OPTIONS, SPACE, FIELDS = _Options(), _Space(), _FieldsOutput()
 NODE = _Node()
 VEC3 = Vector(FLOAT, 3)
 INT3 = Vector(INT, 3)

@@ -14,8 +14,8 @@ up from here. Node references (counts, node sets, coordinate names) live in
 from __future__ import annotations
 
 from ..checks import at_least
-from ..kinds import IDENT, INT, STRING
-from ..spec import Computed, Field, Section, Table
+from ..kinds import FIELDS, IDENT, INT, STRING
+from ..spec import OPTIONAL, Computed, Field, Section, Table
 from .bodies import BODY, POINT_MASS
 from .constraints import CONSTRAINT, JOINT_TYPES
 from .integrator import CONSTRAINED_METHODS, INTEGRATOR
@@ -36,6 +36,10 @@ OUTPUT = Table(fields=(
                            "results/<scene.name>.h5")),
     Field("every", INT, "Record probes every N accepted steps.", default=1,
           check=at_least(1)),
+    Field("fields", FIELDS, "Field output for ParaView: the nodal positions and, per element, "
+          "the mean det J and Green-Lagrange strain norm, at t = 0, every N accepted steps "
+          "and the last, into /fields of the result file, with `<file stem>.xdmf` beside it "
+          "(a time series ParaView opens). Omitted: no fields.", default=OPTIONAL),
 ))
 
 # ---------------------------------------------------------------- sections
