@@ -81,6 +81,43 @@ class Model:
     def create_mat(self) -> PETSc.Mat:
         return self.dofmap.create_mat()
 
+    def near_null_space(self) -> PETSc.NullSpace:
+        """The rigid-body modes of the ANCF coordinates at the reference configuration, on the
+        free coordinates, orthonormalized (the near-null space GAMG needs, :mod:`.integrators.
+        solvers`): d translations t (δr = t, gradients unchanged) and the infinitesimal
+        rotations ω (3D: three, planar: one) about the centroid c of the nodes,
+        δr = ω × (r − c) and δr_i = ω × r_i for every gradient r_i. Collective."""
+        dm = self.dofmap
+        vdim, dpn = dm.vdim, dm.dofs_per_node
+        owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
+        rows = dm.eq_loc[owned] - dm.rstart
+        gl = dm.global_ldofs[owned]
+        node, vec, comp = gl // dpn, (gl % dpn) // vdim, gl % vdim
+        e = self.e_ref.reshape(-1, dpn // vdim, vdim)
+        c = e[:, 0].mean(axis=0)
+        v = e[node, vec] - np.where(vec[:, None] == 0, c, 0.0)      # (n, vdim): r − c or r_i
+        modes = [((vec == 0) & (comp == k)).astype(float) for k in range(vdim)]
+        if vdim == 3:
+            for k in range(3):                                        # (e_k × v)_comp
+                w = np.cross(np.eye(3)[k], v)
+                modes.append(w[np.arange(len(v)), comp])
+        else:
+            w = np.stack([-v[:, 1], v[:, 0]], axis=1)
+            modes.append(w[np.arange(len(v)), comp])
+        V = np.zeros((dm.n_owned, len(modes)))
+        V[rows] = np.stack(modes, axis=1)
+        mpi = self.comm.tompi4py()
+        for _ in range(2):                      # orthonormal: V U Λ^(-1/2) from VᵀV = U Λ Uᵀ
+            lam, U = np.linalg.eigh(mpi.allreduce(V.T @ V))
+            keep = lam > 1e-12 * lam.max()                        # dependent modes dropped
+            V = V @ (U[:, keep] / np.sqrt(lam[keep]))
+        vecs = []
+        for k in range(V.shape[1]):
+            x = self.create_vec()
+            x.setArray(V[:, k])
+            vecs.append(x)
+        return PETSc.NullSpace().create(constant=False, vectors=vecs, comm=self.comm)
+
     def initial_state(self) -> tuple[PETSc.Vec, PETSc.Vec]:
         """Free coordinates at the reference configuration, and the initial velocities."""
         x, v = self.create_vec(), self.create_vec()

@@ -82,6 +82,11 @@ class DofMap:
         self.free_ldofs = np.flatnonzero(free)
         self.free_lf = lf[self.free_ldofs]
         self.n_local_dofs = gdofs.size
+        # block size of the matrices: the node vectors (vdim coordinates each) when every
+        # node vector is either wholly free or wholly fixed (GAMG aggregates node vectors)
+        vec_fixed = np.asarray(fixed, dtype=bool).reshape(-1, self.vdim)
+        whole = bool(np.all(vec_fixed.all(axis=1) | ~vec_fixed.any(axis=1)))
+        self.block_size = self.vdim if whole else 1
         self.blocks = {}
         for n, sl in zip(names, part.el_slices):
             conn_l = np.searchsorted(self.local_nodes, np.asarray(blocks[n])[sl])
@@ -171,6 +176,8 @@ class DofMap:
         A = PETSc.Mat().create(comm=self.comm)
         A.setSizes(((self.n_owned, self.n_global), (self.n_owned, self.n_global)))
         A.setType(PETSc.Mat.Type.AIJ)
+        if self.block_size > 1:
+            A.setBlockSize(self.block_size)
         A.setOption(PETSc.Mat.Option.IGNORE_OFF_PROC_ENTRIES, False)
         i, j = self.coo_pattern()
         A.setPreallocationCOO(i, j)

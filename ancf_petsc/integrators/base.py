@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, field
 
 from .collectives import Collectives
 from .settings import method_settings
-from .solvers import scoped_options
+from .solvers import GAMG_OPTIONS, scoped_options
 
 
 class IntegrationError(RuntimeError):
@@ -99,7 +99,9 @@ class Integrator(ABC):
         try:
             # the scene's petsc_options stay in the database for the whole run: solvers read
             # them at set-up and at every (re)factorization
-            with scoped_options(self.prefix, self.settings.petsc_options):
+            # (and the iterative solver's defaults, under the scene's and the command line's)
+            with scoped_options(self.prefix, self.settings.petsc_options), \
+                    scoped_options(self.prefix, GAMG_OPTIONS):
                 self._run(observe, stats)
         finally:
             if observe.h_max > 0.0:

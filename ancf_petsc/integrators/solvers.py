@@ -26,12 +26,25 @@ from contextlib import contextmanager
 import numpy as np
 from petsc4py import PETSc
 
-__all__ = ["SMALL_DIRECT", "DirectSolver", "NewtonTest", "scoped_options", "configure_snes",
-           "configure_direct", "solver_type_for"]
+__all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "DirectSolver", "NewtonTest", "scoped_options",
+           "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
+           "solver_type_for"]
 
 SMALL_DIRECT = 3000
 """Largest serial system factored with PETSc's own LU (natural ordering); measured in
 scripts/bench_step.py (see docs/notes.md)."""
+
+ITERATIVE_ABOVE = 10**9
+"""Unknowns above which the Newton solves default to GMRES + GAMG (when the model gives its
+near-null space); measured in scripts/scaling_study.py (docs/notes.md)."""
+GAMG_OPTIONS = {"pc_gamg_threshold": 0.05, "mg_levels_pc_type": "sor"}
+"""Defaults of the GAMG preconditioner (under the integrator's prefix, for the run; the
+command line and the scene's petsc_options win): a graph threshold of 0.05 and SOR inside
+the Chebyshev smoothers halve the iterations on the tire (docs/notes.md)."""
+KSP_RTOL = 1e-8
+"""Relative residual tolerance of the iterative linear solves (inexact Newton)."""
+KSP_MAX_IT = 1000
+GMRES_RESTART = 200
 
 MUMPS_WORKSPACE = 50
 MUMPS_WORKSPACE_MAX = 800
@@ -125,14 +138,51 @@ class NewtonTest:
         return R.ITERATING
 
 
-def configure_snes(snes: PETSc.SNES, settings, n_global: int):
-    """Newton with line search, the scene's tolerances (:class:`NewtonTest`), a direct solve
-    sized to the system."""
+def linear_solver_kind(prefix: str, n_global: int, near_null=None) -> str:
+    """``"direct"`` or ``"iterative"`` for the Newton solves of a system of ``n_global``
+    unknowns (module docstring, *solvers by size*): the command line or the scene's
+    ``petsc_options`` decide when they name ``<prefix>ksp_type`` or ``<prefix>pc_type``
+    (``preonly``, ``lu`` or ``cholesky``: direct; anything else: iterative); otherwise
+    iterative above :data:`ITERATIVE_ABOVE` unknowns when the near-null space of the system
+    is known (``near_null``), direct below."""
+    opts = PETSc.Options()
+    ksp, pc = (opts.getString(prefix + k) if opts.hasName(prefix + k) else None
+               for k in ("ksp_type", "pc_type"))
+    if ksp is not None or pc is not None:
+        return "direct" if ksp == "preonly" or pc in ("lu", "cholesky") else "iterative"
+    return "iterative" if near_null is not None and n_global > ITERATIVE_ABOVE else "direct"
+
+
+def configure_iterative(ksp: PETSc.KSP, near_null=None):
+    """GMRES(:data:`GMRES_RESTART`) + GAMG with the near-null space (a ``PETSc.NullSpace``,
+    attached to the operator by the caller) on the node-vector blocks of the matrix;
+    relative tolerance :data:`KSP_RTOL`. Options under the KSP's prefix win."""
+    ksp.setType(PETSc.KSP.Type.GMRES)
+    ksp.setGMRESRestart(GMRES_RESTART)
+    ksp.setTolerances(rtol=KSP_RTOL, max_it=KSP_MAX_IT)
+    ksp.getPC().setType(PETSc.PC.Type.GAMG)
+
+
+def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
+                   mat: PETSc.Mat | None = None) -> str:
+    """Newton with line search, the scene's tolerances (:class:`NewtonTest`), and the linear
+    solver of :func:`linear_solver_kind`: a direct solve sized to the system, or GMRES + GAMG
+    with ``near_null`` (a ``PETSc.NullSpace``, set on the Jacobian matrix ``mat``, default the
+    SNES's: call after ``snes.setJacobian``). Returns the kind chosen."""
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
     snes.setConvergenceTest(NewtonTest(settings))
-    configure_direct(snes.getKSP(), n_global)
+    kind = linear_solver_kind(snes.getOptionsPrefix() or "", n_global, near_null)
+    if kind == "iterative":
+        if near_null is not None:
+            P = mat if mat is not None else snes.getJacobian()[1]
+            if P is not None:
+                P.setNearNullSpace(near_null)
+        configure_iterative(snes.getKSP(), near_null)
+    else:
+        configure_direct(snes.getKSP(), n_global)
+    return kind
 
 
 def mumps_failure(pc: PETSc.PC) -> tuple[int, int] | None:

@@ -44,15 +44,19 @@ class StaticSolver(Integrator):
             function = lambda snes, X, F: m.residual(t_load[0], X, None, F)      # noqa: E731
             jacobian = lambda snes, X, A, P: m.jacobian(t_load[0], X, None, 0.0, 0.0, P)  # noqa: E731
             n_global = m.dofmap.n_global
+            near_null = m.near_null_space()
         else:
             x, f, J = eqs.initial(stats), eqs.create_vec(), eqs.create_mat()
             function, jacobian = eqs.function, eqs.jacobian
             n_global = eqs.shape[1]
+            near_null = None
         snes = PETSc.SNES().create(comm=self.comm)
         snes.setOptionsPrefix(self.prefix)
         snes.setFunction(function, f)
         snes.setJacobian(jacobian, J, J)
-        configure_snes(snes, s, n_global)
+        self.linear_solver = configure_snes(snes, s, n_global, near_null)
+        self.ksp_iterations = 0                  # Krylov iterations of the run (1 per direct solve)
+        self.parameters["linear_solver"] = self.linear_solver
         # full Newton steps: the load stepping (halved on a failure) is the globalization;
         # a backtracking line search crawls on stiff and constrained equilibria (the first
         # step raises ‖F‖ through the second-order error of the scaled constraint rows)
@@ -71,6 +75,7 @@ class StaticSolver(Integrator):
                 x.copy(x_prev)
                 snes.solve(None, x)
                 stats.newton_iterations += snes.getIterationNumber()
+                self.ksp_iterations += snes.getLinearSolveIterations()
                 reason = snes.getConvergedReason()
                 if reason <= 0:
                     x_prev.copy(x)
@@ -80,7 +85,7 @@ class StaticSolver(Integrator):
                 observer(ctrl.t, view(x), None)
         finally:
             stats.steps_accepted, stats.steps_rejected = ctrl.accepted, ctrl.rejected
-            for o in (snes, J, f, x_prev, x, xq):
+            for o in (snes, J, f, x_prev, x, xq, near_null):
                 if o is not None:
                     o.destroy()
             if eqs is not None:

@@ -80,10 +80,11 @@ class TSAlpha(Integrator):
         eqs = Index3Equations(m) if m.constraints else MotionEquations(m)
         F, J = eqs.create_vec(), eqs.create_mat()
         xq, xv = m.create_vec(), m.create_vec()
-        ts = U = V = estimator = None
+        ts = U = V = estimator = near_null = None
         try:
+            near_null = None if m.constraints else m.near_null_space()
             ts = self._setup_ts(eqs, F, J, m.dofmap.n_global + (eqs.cs.m if m.constraints else 0),
-                                dt)
+                                dt, near_null)
             eqs.attach(ts, self.parameters)
             U, V = eqs.initial(st, dt)
             ts.setSolution2(U, V)
@@ -99,7 +100,7 @@ class TSAlpha(Integrator):
             stats.t_final = ctrl.t
             core.release(st)
             core.destroy()
-            for o in (ts, J, F, U, V, xq, xv, estimator):
+            for o in (ts, J, F, U, V, xq, xv, estimator, near_null):
                 if o is not None:
                     o.destroy()
             eqs.destroy()
@@ -183,7 +184,7 @@ class TSAlpha(Integrator):
         return st, core
 
     # ------------------------------------------------------------------ TS set-up
-    def _setup_ts(self, eqs, F, J, n_global, dt) -> PETSc.TS:
+    def _setup_ts(self, eqs, F, J, n_global, dt, near_null=None) -> PETSc.TS:
         """ALPHA2 with the scene's Newton settings and ρ∞ (checked, DESIGN §7)."""
         s = self.settings
         ts = PETSc.TS().create(comm=self.comm)
@@ -200,7 +201,7 @@ class TSAlpha(Integrator):
         ts.setMaxStepRejections(s.max_rejections)
         ts.setErrorIfStepFails(False)            # divergence is reported by the reason
         snes = ts.getSNES()
-        configure_snes(snes, s, n_global)
+        self.linear_solver = configure_snes(snes, s, n_global, near_null, J)
         if s.jacobian_lag > 1:
             snes.setLagJacobian(s.jacobian_lag)
             snes.setLagJacobianPersists(True)

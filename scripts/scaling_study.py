@@ -1,0 +1,258 @@
+#!/usr/bin/env python
+"""Scaling study of the pressurized tire (issue 14): examples/tire_large.toml over mesh sizes
+and rank counts.
+
+For each rank count R (``--ranks``, default 1 2) and size (``--quick``: 10³ and 10⁴ plates;
+default also 10⁵) the script starts ``mpirun -n R`` on itself in worker mode, which builds
+the model and measures, every figure the maximum over the ranks:
+
+* ``setup_s``: build_model (mesh, dof map, reference data, mass matrix, terms) plus one
+  Jacobian matrix (its COO preallocation);
+* ``residual_s``, ``jacobian_s``: one residual, one tangent assembled into the matrix (best of
+  ``--repeats`` after warm-up);
+* the static solve of the scene (one load step, Newton): ``solve_s`` = mean time of one linear
+  solve (PETSc events PCSetUp + KSPSolve per Newton iteration: factorization and solve, or
+  GAMG set-up and GMRES), ``step_s`` = mean wall time of one Newton iteration (residual,
+  tangent, linear solve), ``ksp_iterations`` = mean Krylov iterations per linear solve;
+* ``dynamic_step_s``: mean wall time of one ts_alpha step (``--dynamic-steps`` steps of
+  dt = 1e-4 s from rest, the pressure ramped over 1 s);
+* ``memory_mb_per_rank``: the peak resident memory of a rank (getrusage), and
+  ``memory_kb_per_plate``: the growth of the peak over the resident memory before
+  build_model (the interpreter, PETSc, numba: ~200 MB a rank), summed over the ranks, per
+  plate.
+
+The solver is the package's default by size unless ``--solver direct|iterative`` (which
+passes ``-ancf_pc_type lu`` or ``-ancf_ksp_type gmres``). Writes PNG plots into ``--out-dir``
+(time per plate vs plates; whole-step speedup vs ranks) and the full record as JSON there;
+the last line of standard output is JSON {"plates", "ranks", "setup_s", "residual_s",
+"jacobian_s", "solve_s", "step_s", "memory_mb_per_rank", "ksp_iterations", ...}, each
+per-figure entry mapping a rank count (a string) to a list over ``plates`` (null where a
+run failed).
+
+    python scripts/scaling_study.py --quick                # 10^3, 10^4 plates on 1 and 2 ranks
+    python scripts/scaling_study.py --ranks 1 2 4          # 10^3 ... 10^5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SCENE = ROOT / "examples" / "tire_large.toml"
+DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200)}
+FIGURES = ("setup_s", "residual_s", "jacobian_s", "solve_s", "step_s", "dynamic_step_s",
+           "memory_mb_per_rank", "memory_kb_per_plate", "ksp_iterations", "free_coordinates")
+
+
+# ------------------------------------------------------------------ worker (under mpirun)
+def worker(args) -> dict:
+    import resource
+
+    from petsc4py import PETSc
+
+    from ancf_petsc.integrators import make_integrator
+    from ancf_petsc.scene import load_scene
+    from ancf_petsc.scene.builder import build_model
+
+    PETSc.Log.begin()
+    comm = PETSc.COMM_WORLD
+    mpi = comm.tompi4py()
+    n, m = args.divisions
+    over = [f"bodies.tire.divisions=[{n},{m}]"]
+    scene = load_scene(SCENE, over)
+
+    def tmax(t):
+        return mpi.allreduce(t, op=_max())
+
+    base_kb = _resident_kb()                       # the interpreter, PETSc, numba, ...
+    mpi.Barrier()
+    t0 = time.perf_counter()
+    model = build_model(scene, comm)
+    J = model.create_mat()
+    setup = tmax(time.perf_counter() - t0)
+    x, v = model.initial_state()
+    f = model.create_vec()
+    model.residual(0.5, x, None, f)                 # warm-up (JIT)
+    model.jacobian(0.5, x, None, 0.0, 0.0, J)
+
+    def best(fn):
+        out = float("inf")
+        for _ in range(args.repeats):
+            mpi.Barrier()
+            t = time.perf_counter()
+            fn()
+            out = min(out, tmax(time.perf_counter() - t))
+        return out
+
+    residual = best(lambda: model.residual(0.5, x, None, f))
+    jacobian = best(lambda: model.jacobian(0.5, x, None, 0.0, 0.0, J))
+    for o in (x, v, f, J):
+        o.destroy()
+
+    events = [PETSc.Log.Event(e) for e in ("PCSetUp", "KSPSolve")]
+    before = [e.getPerfInfo()["time"] for e in events]
+    settings = dict(scene.data["integrator"])
+    integ = make_integrator(model, settings)
+    mpi.Barrier()
+    t = time.perf_counter()
+    stats = integ.run(None)
+    static_wall = tmax(time.perf_counter() - t)
+    newton = max(1, stats.newton_iterations)
+    lin = sum(tmax(e.getPerfInfo()["time"] - b) for e, b in zip(events, before))
+    ksp_its = integ.ksp_iterations / newton
+
+    dyn = None
+    if args.dynamic_steps > 0:
+        dset = {"method": "ts_alpha", "t_end": args.dynamic_steps * 1e-4, "dt": 1e-4,
+                "rho_infinity": 0.9}
+        dscene = load_scene(SCENE, over + [f"integrator={_toml(dset)}"])
+        dinteg = make_integrator(model, dscene.data["integrator"])
+        mpi.Barrier()
+        t = time.perf_counter()
+        dstats = dinteg.run(None)
+        dyn = tmax(time.perf_counter() - t) / max(1, dstats.steps_accepted)
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    peaks = mpi.allgather(peak_kb)
+    grown = sum(mpi.allgather(peak_kb - base_kb))
+    return {"plates": n * m, "ranks": comm.getSize(), "free_coordinates": model.dofmap.n_global,
+            "setup_s": setup, "residual_s": residual, "jacobian_s": jacobian,
+            "solve_s": lin / newton, "step_s": static_wall / newton,
+            "newton_iterations": stats.newton_iterations, "ksp_iterations": ksp_its,
+            "linear_solver": getattr(integ, "linear_solver", None),
+            "dynamic_step_s": dyn, "memory_mb_per_rank": max(peaks) / 1024.0,
+            "memory_kb_per_plate": grown / (n * m)}
+
+
+def _resident_kb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024.0
+
+
+def _toml(d: dict) -> str:
+    return "{" + ", ".join(f"{k}={json.dumps(v)}" for k, v in d.items()) + "}"
+
+
+def _max():
+    from mpi4py import MPI
+    return MPI.MAX
+
+
+# ------------------------------------------------------------------ driver
+def run_one(plates, ranks, args) -> dict | None:
+    n, m = DIVISIONS[plates]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    cmd = ["mpirun", "-n", str(ranks), sys.executable, __file__, "--worker", "--divisions",
+           str(n), str(m), "--repeats", str(args.repeats), "--dynamic-steps",
+           str(args.dynamic_steps)]
+    cmd += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
+        args.solver, [])
+    t = time.perf_counter()
+    res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=args.timeout)
+    if res.returncode != 0:
+        print(f"  {plates} plates on {ranks} ranks FAILED:\n{res.stderr[-2000:]}", file=sys.stderr)
+        return None
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    out["wall_s"] = time.perf_counter() - t
+    return out
+
+
+def plots(record, out_dir: pathlib.Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plates, ranks = record["plates"], record["ranks"]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax = axes[0]
+    for key, style in (("setup_s", "o-"), ("residual_s", "s-"), ("jacobian_s", "^-"),
+                       ("solve_s", "v-"), ("step_s", "D-")):
+        for r in ranks:
+            ys = record[key][str(r)]
+            pts = [(p, y / p * 1e6) for p, y in zip(plates, ys) if y is not None]
+            if pts:
+                ax.loglog(*zip(*pts), style, label=f"{key[:-2]} ({r} rank{'s' if r > 1 else ''})",
+                          alpha=1.0 if r == ranks[0] else 0.6)
+    ax.set_xlabel("plates")
+    ax.set_ylabel("time per plate [µs]")
+    ax.set_title("pressurized tire: cost per plate")
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    ax = axes[1]
+    base = str(ranks[0])
+    for i, p in enumerate(plates):
+        pts = [(r, record["step_s"][base][i] / record["step_s"][str(r)][i]) for r in ranks
+               if record["step_s"][str(r)][i] and record["step_s"][base][i]]
+        if pts:
+            ax.plot(*zip(*pts), "o-", label=f"{p} plates, Newton step")
+    ax.plot(ranks, [r / ranks[0] for r in ranks], "k--", label="ideal")
+    ax.set_xlabel("ranks")
+    ax.set_ylabel(f"speedup over {base} rank")
+    ax.set_title("whole Newton step")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    path = out_dir / "scaling_study.png"
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="10^3 and 10^4 plates only")
+    ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--plates", type=int, nargs="+", choices=sorted(DIVISIONS))
+    ap.add_argument("--solver", choices=("default", "direct", "iterative"), default="default")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--dynamic-steps", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=3600.0)
+    ap.add_argument("--out-dir", default=str(ROOT / "results" / "scaling"))
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--divisions", type=int, nargs=2, help=argparse.SUPPRESS)
+    args, petsc_args = ap.parse_known_args()
+    if args.worker:
+        import petsc4py
+        petsc4py.init([sys.argv[0]] + petsc_args)
+        out = worker(args)
+        from mpi4py import MPI
+        if MPI.COMM_WORLD.rank == 0:
+            print(json.dumps(out), flush=True)
+        return 0
+    plates = args.plates or ([1000, 10000] if args.quick else [1000, 10000, 100000])
+    out_dir = pathlib.Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs = {}
+    for p in plates:
+        for r in args.ranks:
+            print(f"{p} plates on {r} rank{'s' if r > 1 else ''} ...", file=sys.stderr, flush=True)
+            runs[(p, r)] = run_one(p, r, args)
+            if runs[(p, r)]:
+                x = runs[(p, r)]
+                print(f"  setup {x['setup_s']:.2f} s, residual {x['residual_s'] * 1e3:.1f} ms, "
+                      f"jacobian {x['jacobian_s'] * 1e3:.1f} ms, solve {x['solve_s']:.2f} s "
+                      f"({x['linear_solver']}, {x['ksp_iterations']:.1f} its), step "
+                      f"{x['step_s']:.2f} s, {x['memory_mb_per_rank']:.0f} MB/rank, "
+                      f"{x['memory_kb_per_plate']:.0f} KB/plate", file=sys.stderr, flush=True)
+    record = {"plates": plates, "ranks": args.ranks, "solver": args.solver}
+    for key in FIGURES:
+        record[key] = {str(r): [None if runs[(p, r)] is None else runs[(p, r)][key]
+                                for p in plates] for r in args.ranks}
+    record["linear_solver"] = {str(r): [None if runs[(p, r)] is None else
+                                        runs[(p, r)]["linear_solver"] for p in plates]
+                               for r in args.ranks}
+    record["plot"] = str(plots(record, out_dir))
+    (out_dir / "scaling_study.json").write_text(json.dumps(record, indent=1))
+    print(json.dumps(record))
+    return 0 if all(runs.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""The iterative linear solver (ancf_petsc.integrators.solvers): the ANCF near-null space
+(rigid translations and infinitesimal rotations of r and of every gradient), the block size
+of the matrices, the choice direct / iterative and its overrides, and a GMRES + GAMG static
+solve of the pressurized tire that agrees with the direct one."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+from petsc4py import PETSc
+
+from ancf_petsc.cli import main
+from ancf_petsc.integrators import solvers
+from ancf_petsc.scene import load_scene
+from ancf_petsc.scene.builder import build_model
+from conftest import example, world
+
+
+def model_of(scene, *overrides):
+    return build_model(load_scene(example(scene), list(overrides)), PETSc.COMM_WORLD)
+
+
+def modes(ns):
+    vecs = ns.getVecs()
+    return vecs, np.stack([v.getArray(readonly=True) for v in vecs], axis=1)
+
+
+@pytest.mark.parametrize("scene,overrides,count", [
+    ("clamped_plate.toml", ["constraints=[]", "loads=[]"], 6),
+    ("tire_large.toml", ["bodies.tire.divisions=[12,4]", "constraints=[]"], 6),
+    ("cantilever_static.toml", ["constraints=[]", "loads=[]"], 6),
+])
+def test_near_null_space_is_the_rigid_motions(scene, overrides, count):
+    """Unclamped and unstressed: K v = 0 for every near-null vector (rigid motions strain
+    nothing to first order, and the reference is stress-free); the vectors are orthonormal."""
+    m = model_of(scene, *overrides)
+    ns = m.near_null_space()
+    vecs, V = modes(ns)
+    assert len(vecs) == count
+    mpi = world()
+    assert np.allclose(mpi.allreduce(V.T @ V), np.eye(count), atol=1e-12)
+    x, _ = m.initial_state()
+    K = m.create_mat()
+    m.jacobian(0.0, x, None, 0.0, 0.0, K)
+    Kv = K.createVecLeft()
+    scale = K.norm(PETSc.NormType.INFINITY)
+    for v in vecs:
+        K.mult(v, Kv)
+        assert Kv.norm(PETSc.NormType.INFINITY) <= 1e-8 * scale
+    # not a rigid motion: the dilation δe = e (every vector scaled) is resisted
+    K.mult(x, Kv)
+    assert Kv.norm(PETSc.NormType.INFINITY) > 1e-4 * scale * x.norm(PETSc.NormType.INFINITY)
+    for o in (x, K, Kv, ns, *vecs):
+        o.destroy()
+
+
+def test_near_null_space_spans_translations_and_rotations_of_every_vector():
+    """A rigid translation moves r only; a rotation about y turns r − c and every gradient."""
+    m = model_of("tire_large.toml", "bodies.tire.divisions=[12,4]")
+    ns = m.near_null_space()
+    vecs, V = modes(ns)
+    dm = m.dofmap
+    owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
+    rows, gl = dm.eq_loc[owned] - dm.rstart, dm.global_ldofs[owned]
+    e = m.e_ref.reshape(-1, 4, 3)
+    node, vec, comp = gl // 12, (gl % 12) // 3, gl % 3
+    c = e[:, 0].mean(axis=0)
+    w = np.array([0.0, 1.0, 0.0])
+    u = np.zeros(dm.n_owned)
+    v = e[node, vec] - np.where(vec[:, None] == 0, c, 0.0)
+    u[rows] = np.cross(w, v)[np.arange(len(v)), comp]
+    t = np.zeros(dm.n_owned)
+    t[rows] = ((vec == 0) & (comp == 2)).astype(float)
+    mpi = world()
+    for target in (u, t):
+        coef = mpi.allreduce(V.T @ target)
+        rest = target - V @ coef
+        assert np.sqrt(mpi.allreduce(rest @ rest)) <= 1e-12 * np.sqrt(mpi.allreduce(target @ target))
+    for o in (ns, *vecs):
+        o.destroy()
+
+
+def test_block_size_is_the_node_vector():
+    m = model_of("tire_large.toml", "bodies.tire.divisions=[12,4]")
+    assert m.dofmap.block_size == 3
+    A = m.create_mat()
+    assert A.getBlockSize() == 3
+    A.destroy()
+    partial = model_of("cantilever_static.toml")           # clamps whole nodes too
+    assert partial.dofmap.block_size == 3
+    one = model_of("cantilever_static.toml", 'constraints.0.coordinates=["r", "r_x.y"]')
+    assert one.dofmap.block_size == 1                       # a node vector partly fixed
+
+
+def test_linear_solver_kind_and_overrides():
+    kind = solvers.linear_solver_kind
+    big = solvers.ITERATIVE_ABOVE + 1
+    assert kind("t14_", 10, object()) == "direct"
+    assert kind("t14_", big, object()) == "iterative"
+    assert kind("t14_", big, None) == "direct"              # no near-null space: direct
+    for opts, expect in (({"ksp_type": "gmres"}, "iterative"), ({"pc_type": "gamg"}, "iterative"),
+                         ({"pc_type": "lu"}, "direct"), ({"ksp_type": "preonly"}, "direct"),
+                         ({"pc_type": "cholesky"}, "direct")):
+        with solvers.scoped_options("t14_", opts):
+            assert kind("t14_", 10 if expect == "iterative" else big, object()) == expect
+
+
+TIRE = ["bodies.tire.divisions=[24,4]", "probes=[{name=\"crown\", body=\"tire\", node=48, "
+        "quantity=\"position\"}]"]
+
+
+def test_gamg_tire_agrees_with_the_direct_solve(shared_tmp, capsys):
+    """The pressurized tire, static: GMRES + GAMG (selected by -ancf_ksp_type gmres, here
+    through the scene's petsc_options) gives the direct solve's equilibrium."""
+    crowns, params = {}, {}
+    for name, extra in (("direct", []),
+                        ("gamg", ['integrator.petsc_options={ksp_type="gmres"}'])):
+        out = shared_tmp / f"{name}.h5"
+        args = ["run", str(example("tire_large.toml")), "--out", str(out), "--quiet"]
+        for o in TIRE + extra:
+            args += ["--set", o]
+        assert main(args) == 0
+        capsys.readouterr()
+        world().Barrier()
+        with h5py.File(out, "r") as f:
+            crowns[name] = f["probes/crown"][-1]
+            params[name] = json.loads(f.attrs["integrator_parameters"])["linear_solver"]
+    assert params == {"direct": "direct", "gamg": "iterative"}
+    moved = np.linalg.norm(crowns["direct"] - crowns["gamg"])
+    assert moved <= 1e-7 * np.linalg.norm(crowns["direct"])
