@@ -79,7 +79,9 @@ class Model:
         return self.dofmap.create_vec()
 
     def create_mat(self) -> PETSc.Mat:
-        return self.dofmap.create_mat()
+        """A matrix on the model's pattern: a duplicate of the mass matrix's structure (its
+        COO map included), so the sparsity pattern is built once per model."""
+        return self.mass.mat.duplicate(copy=False)
 
     def near_null_space(self) -> PETSc.NullSpace:
         """The rigid-body modes of the ANCF coordinates at the reference configuration, on the
@@ -263,13 +265,17 @@ class Model:
         self.jacobian_calls += 1
         self._gather(x, xdot)
         vals = self._jvals
-        if shift_a != 0.0:
-            np.multiply(self.mass.values, shift_a, out=vals)
-        else:
-            vals[:] = 0.0
+        fresh = set(self.dofmap.blocks)      # blocks not yet written: the first term replaces
         for term in self.terms:
             if term.has_tangent:
-                term.add_jacobian(t, self.e_loc, self.edot_loc, vals,
-                                  self._offsets[term.block.name], shift_v)
+                name = term.block.name
+                term.add_jacobian(t, self.e_loc, self.edot_loc, vals, self._offsets[name],
+                                  shift_v, replace=name in fresh)
+                fresh.discard(name)
+        for name in fresh:                   # blocks without a tangent term (rigid bodies)
+            o, b = self._offsets[name], self.dofmap.blocks[name]
+            vals[o: o + len(b) * b.n_dof ** 2] = 0.0
+        if shift_a != 0.0:
+            self.mass.add_to(vals, shift_a)
         EV_JACOBIAN.end()
         return vals

@@ -152,15 +152,17 @@ class DofMap:
 
     # ------------------------------------------------------------------ matrices
     def coo_pattern(self):
-        """COO (i, j) of all element and node blocks, in block order, element-major, row-major blocks."""
-        ii, jj = [], []
+        """COO (i, j) of all element and node blocks, in block order, element-major, row-major
+        blocks (PETSc integers, written in place: no 64-bit temporaries)."""
+        total = sum(len(b) * b.n_dof ** 2 for b in self.blocks.values())
+        ii, jj = np.empty(total, INT), np.empty(total, INT)
+        o = 0
         for b in self.blocks.values():
-            n = b.n_dof
-            ii.append(np.repeat(b.eq, n, axis=1).ravel())
-            jj.append(np.tile(b.eq, (1, n)).ravel())
-        if not ii:
-            return np.zeros(0, INT), np.zeros(0, INT)
-        return np.concatenate(ii).astype(INT), np.concatenate(jj).astype(INT)
+            n, k = b.n_dof, len(b) * b.n_dof ** 2
+            ii[o: o + k].reshape(len(b), n, n)[...] = b.eq[:, :, None]
+            jj[o: o + k].reshape(len(b), n, n)[...] = b.eq[:, None, :]
+            o += k
+        return ii, jj
 
     def block_offsets(self) -> dict:
         """Offset of each block's values in the COO value array."""

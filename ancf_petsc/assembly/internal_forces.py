@@ -40,3 +40,9 @@ class InternalForces(ElementTerm):
         self.kernels.internal_tangents(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
                                        self.params, Ke)
         K += Ke
+
+    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
+        """K = ∂Q_int/∂e, written by the kernel straight into K."""
+        self.kernels.internal_tangents(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
+                                       self.params, K)
+        return True

@@ -19,16 +19,34 @@ class MassMatrix:
     block (e.g. a rigid body's reference-node M̄, ``constraints.reference_node.mass_bar``,
     on the rank that holds the node; (0, na, na) elsewhere).
 
-    ``values`` is the COO value array (same layout as the tangent), ``mat`` the assembled
-    PETSc matrix over the free coordinates (eliminated coordinates removed).
+    The element matrices are kept compact — M̄ per block, (n, na, na): 2 KB per plate
+    instead of the 18 KB of M̄ ⊗ I₃ — and expanded where needed: :meth:`add_to` adds
+    factor · M into a COO value array (the tangent's shift_a M), :attr:`values` returns a new
+    expanded array. ``mat`` is the assembled PETSc matrix over the free coordinates
+    (eliminated coordinates removed).
     """
 
     def __init__(self, dofmap, mbar_blocks: dict):
-        offs = dofmap.block_offsets()
-        self.values = np.zeros(offs["_total"])
-        for name, mbar in mbar_blocks.items():
-            me = expand_mbar(mbar, dofmap.vdim)
-            o = offs[name]
-            self.values[o: o + me.size] = me.ravel()
+        self.offsets = dofmap.block_offsets()
+        self.vdim = dofmap.vdim
+        self.mbar = {name: np.ascontiguousarray(mbar, dtype=float)
+                     for name, mbar in mbar_blocks.items() if len(mbar)}
         self.mat = dofmap.create_mat()
         self.mat.setValuesCOO(self.values)               # assembles
+
+    @property
+    def values(self) -> np.ndarray:
+        """The COO value array of M (same layout as the tangent), newly expanded."""
+        out = np.zeros(self.offsets["_total"])
+        self.add_to(out, 1.0)
+        return out
+
+    def add_to(self, vals: np.ndarray, factor: float):
+        """vals += factor · M on the COO layout (no temporaries: strided diagonal adds)."""
+        d = self.vdim
+        for name, mbar in self.mbar.items():
+            n, na, _ = mbar.shape
+            o = self.offsets[name]
+            view = vals[o: o + n * na * d * na * d].reshape(n, na, d, na, d)
+            for i in range(d):
+                view[:, :, i, :, i] += factor * mbar

@@ -52,9 +52,10 @@ class ForceTerm:
         """r_lf (the local form of R) += sign · Q(e, ė, t)."""
         raise NotImplementedError
 
-    def add_jacobian(self, t, e_loc, edot_loc, vals, offset, shift_v) -> None:
-        """vals[offset: …] += sign · (∂Q/∂e + shift_v ∂Q/∂ė) on the term's COO slice; only for
-        terms with ``has_tangent``."""
+    def add_jacobian(self, t, e_loc, edot_loc, vals, offset, shift_v, replace=False) -> None:
+        """vals[offset: …] += sign · (∂Q/∂e + shift_v ∂Q/∂ė) on the term's COO slice (with
+        ``replace``: = instead of +=, the slice's earlier values ignored); only for terms with
+        ``has_tangent``."""
         raise NotImplementedError(f"term {self.name!r} has no tangent")
 
 
@@ -88,6 +89,12 @@ class ElementTerm(ForceTerm):
         shift_v ∂Q/∂ė) per element."""
         raise NotImplementedError
 
+    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K) -> bool:
+        """K = sign · (∂Q/∂e + shift_v ∂Q/∂ė) per element, written straight into K (no
+        scratch matrices: the element matrices of a term are 18 KB per plate); False if the
+        term cannot (it then adds into a zeroed K through scratch)."""
+        return False
+
     def matrices(self, count: int = 1) -> list[np.ndarray]:
         """``count`` element-matrix scratch arrays (ne, n_dof, n_dof), allocated once."""
         n, nd = len(self.block), self.block.n_dof
@@ -108,7 +115,7 @@ class ElementTerm(ForceTerm):
         if self.force_event is not None:
             self.force_event.end()
 
-    def add_jacobian(self, t, e_loc, edot_loc, vals, offset, shift_v):
+    def add_jacobian(self, t, e_loc, edot_loc, vals, offset, shift_v, replace=False):
         self.tangent_calls += 1
         n = len(self.block)
         if n == 0:
@@ -117,7 +124,11 @@ class ElementTerm(ForceTerm):
             self.tangent_event.begin()
         nd, d = self.block.n_dof, self.vdim
         K = vals[offset: offset + n * nd * nd].reshape(n, nd, nd)
-        self.add_element_tangents(t, e_loc.reshape(-1, d), edot_loc.reshape(-1, d), shift_v, K)
+        e_nv, edot_nv = e_loc.reshape(-1, d), edot_loc.reshape(-1, d)
+        if not (replace and self.set_element_tangents(t, e_nv, edot_nv, shift_v, K)):
+            if replace:
+                K[...] = 0.0
+            self.add_element_tangents(t, e_nv, edot_nv, shift_v, K)
         if self.tangent_event is not None:
             self.tangent_event.end()
 

@@ -115,8 +115,9 @@ def pressure_forces(e_nv, conn_nv, S, dS_du, dS_dv, weights, p, sign, out):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def pressure_tangents(e_nv, conn_nv, S, dS_du, dS_dv, weights, p, sign, out):
-    """∂Q_p/∂e per element (ne, 3na, 3na) into out (dof 3a + i), non-symmetric.
+def pressure_tangents(e_nv, conn_nv, S, dS_du, dS_dv, weights, p, sign, out, accumulate=False):
+    """∂Q_p/∂e per element (ne, 3na, 3na) into out (dof 3a + i), non-symmetric; with
+    ``accumulate`` added to out instead.
 
     K_ab = [T_ab]× with T_ab = σ p Σ_q w_q s_a (∂_v s_b r_,u − ∂_u s_b r_,v).
     """
@@ -155,6 +156,14 @@ def pressure_tangents(e_nv, conn_nv, S, dS_du, dS_dv, weights, p, sign, out):
                 t2 = T[a, b, 2]
                 r = 3 * a
                 s = 3 * b
+                if accumulate:                  # out += (no scratch matrices)
+                    K[r, s + 1] -= t2
+                    K[r, s + 2] += t1
+                    K[r + 1, s] += t2
+                    K[r + 1, s + 2] -= t0
+                    K[r + 2, s] -= t1
+                    K[r + 2, s + 1] += t0
+                    continue
                 K[r, s] = 0.0
                 K[r, s + 1] = -t2
                 K[r, s + 2] = t1
