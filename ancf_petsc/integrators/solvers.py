@@ -11,6 +11,18 @@ takes a few µs against ~150 µs for MUMPS, with the same answer. Larger or dist
 systems use MUMPS. ``-<prefix>pc_factor_mat_solver_type`` (and every other option under the
 solver's prefix) overrides the choice.
 
+**Iterative solver by size** (:func:`linear_solver_kind`, :func:`configure_snes`). Newton
+solves of a model that gives its near-null space (``Model.near_null_space``: the rigid
+translations, which move r only, and the infinitesimal rotations, which act on r and on
+every gradient vector; used by ``static`` and by ``ts_alpha`` on scenes without joints) are
+GMRES(:data:`GMRES_RESTART`) preconditioned by GAMG on node-vector blocks (block size 3,
+:attr:`~..assembly.dofmap.DofMap.block_size`), with :data:`GAMG_OPTIONS` (SOR in the
+smoothers, graph threshold 0.05), above :data:`ITERATIVE_ABOVE` unknowns; direct below.
+``-ancf_ksp_type`` / ``-ancf_pc_type`` (or the scene's ``petsc_options``) override the choice
+either way: ``preonly``, ``lu`` or ``cholesky`` select the direct solve, any other value the
+iterative one (then tuned by every ``-ancf_ksp_*``, ``-ancf_pc_gamg_*``, ``-ancf_mg_levels_*``
+option).
+
 **MUMPS workspace.** Saddle-point systems with many constraint rows (a tire rim attached to
 its bead nodes) make MUMPS's a-priori workspace estimate too small (INFOG(1) = −9,
 ``FACTOR_OUTMEMORY``). The workspace relaxation ICNTL(14) starts at
@@ -34,9 +46,13 @@ SMALL_DIRECT = 3000
 """Largest serial system factored with PETSc's own LU (natural ordering); measured in
 scripts/bench_step.py (see docs/notes.md)."""
 
-ITERATIVE_ABOVE = 10**9
+ITERATIVE_ABOVE = 400_000
 """Unknowns above which the Newton solves default to GMRES + GAMG (when the model gives its
-near-null space); measured in scripts/scaling_study.py (docs/notes.md)."""
+near-null space): about 3.4e4 plates of the tire. Measured with scripts/scaling_study.py
+(docs/notes.md): a MUMPS solve is 2.5-3.6× faster than GAMG's at 1.2e5 unknowns (10⁴
+plates) and 5.5× at 10³, so direct stays the default there; the threshold above is not a
+measured time crossover but MUMPS's memory (3.1 GB peak at 10⁴ plates against 2.2 GB with
+GAMG; 14.6 GB at 5.9e5 unknowns in issue 14's table)."""
 GAMG_OPTIONS = {"pc_gamg_threshold": 0.05, "mg_levels_pc_type": "sor"}
 """Defaults of the GAMG preconditioner (under the integrator's prefix, for the run; the
 command line and the scene's petsc_options win): a graph threshold of 0.05 and SOR inside
