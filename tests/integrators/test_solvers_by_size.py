@@ -129,3 +129,29 @@ def test_gamg_tire_agrees_with_the_direct_solve(shared_tmp, capsys):
     assert params == {"direct": "direct", "gamg": "iterative"}
     moved = np.linalg.norm(crowns["direct"] - crowns["gamg"])
     assert moved <= 1e-7 * np.linalg.norm(crowns["direct"])
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
+def test_scaling_study_reports_every_figure(tmp_path):
+    """scripts/scaling_study.py on a 96-plate tire, 1 rank: the JSON last line the issue
+    specifies (each figure maps a rank count to a list over plates) and the plot."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "scaling_study.py"), "--plates",
+                          "96", "--ranks", "1", "--dynamic-steps", "1", "--repeats", "1",
+                          "--solver", "iterative", "--out-dir", str(tmp_path)],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["plates"] == [96] and out["ranks"] == [1]
+    for key in ("setup_s", "residual_s", "jacobian_s", "solve_s", "step_s",
+                "memory_mb_per_rank", "ksp_iterations"):
+        assert len(out[key]["1"]) == 1 and out[key]["1"][0] > 0, key
+    assert out["linear_solver"]["1"] == ["iterative"] and out["ksp_iterations"]["1"][0] > 1
+    assert (tmp_path / "scaling_study.png").stat().st_size > 0
