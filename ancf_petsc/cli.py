@@ -113,6 +113,10 @@ def run(args, petsc_args) -> int:
     if isinstance(prepared, int):
         return prepared
     scene, out = prepared
+    if scene.data["output"].get("fields") and all(
+            b["element"] == "rigid" for b in scene.data["bodies"].values()):
+        return _fail("scene error at 'output.fields': the scene has no ANCF body (fields are "
+                     "the nodal positions and element measures of ANCF meshes)", 2)
     from petsc4py import PETSc
 
     from .integrators import make_integrator

@@ -195,6 +195,12 @@ def test_bad_fields_and_a_foreign_xdmf_are_refused(shared_tmp, capsys):
     if world().rank == 0:
         assert "refused.xdmf" in err and "not an XDMF file" in err
     world().Barrier()
+    rigid = shared_tmp / "rigid.h5"                  # nothing to show: refused before any work
+    status, _ = run(capsys, example("slider_crank_rigid.toml"), rigid, ["output.fields={every=1}"])
+    assert status == 2 and not rigid.exists()
+    if world().rank == 0:
+        assert "output.fields" in run.err and "no ANCF body" in run.err
+    world().Barrier()
 
 
 @pytest.mark.slow
@@ -218,3 +224,19 @@ def test_tire_at_a_thousand_plates_one_and_two_ranks_agree(tmp_path):
             for k in a[f"fields/{name}"]:
                 x, y = a[f"fields/{name}/{k}"][:], b[f"fields/{name}/{k}"][:]
                 assert np.abs(x - y).max() <= 1e-10 * max(1.0, np.abs(x).max()), (name, k)
+
+
+def test_mixed_cells_are_an_xdmf_mixed_topology():
+    """Plates and beams in one scene: the XDMF "Mixed" array (code, [nodes,] node ids ...),
+    decoded by meshio's own reader of it."""
+    from meshio.xdmf.common import translate_mixed_cells
+
+    quads = np.array([[0, 1, 2, 3], [1, 4, 5, 2]])
+    lines = np.array([[6, 7], [7, 8], [8, 9]])
+    kind, flat = fields.topology([("shell", "plate", quads), ("rod", "beam3d", lines)])
+    assert kind == "Mixed"
+    blocks = translate_mixed_cells(flat)
+    assert [b.type for b in blocks] == ["quad", "line"]
+    assert np.array_equal(blocks[0].data, quads) and np.array_equal(blocks[1].data, lines)
+    kind, conn = fields.topology([("shell", "plate", quads)])
+    assert kind == "Quadrilateral" and np.array_equal(conn, quads)
