@@ -72,7 +72,6 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out, scene: (), mo
     output path before any work.
 
     Returns (scene, out) or an exit status."""
-    from .io.results import check_output_path
     from .scene import SceneError, load_scene
     from .scene.estimate import check_memory
 
@@ -91,11 +90,24 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out, scene: (), mo
     if problem:
         return _fail(problem, 2)
     out = args.out or default_out(scene)
-    problem = _world().bcast(check_output_path(out, *side_files(out, scene))
+    problem = _world().bcast(_check_out(out, side_files(out, scene), scene)
                              if _rank() == 0 else None)
     if problem:
         return _fail(f"cannot write results to {out!r}: {problem}", 2)
     return scene, out
+
+
+def _check_out(out, side_files, scene):
+    """Why the result file, its side files or (with fields) its XDMF files cannot be written."""
+    from .io.fields import check_xdmf_path, xdmf_path
+    from .io.results import check_output_path
+    from .io.stream import partial_path
+
+    problem = check_output_path(out, *side_files)
+    if problem is None and scene.data["output"].get("fields"):
+        for p in (xdmf_path(out), xdmf_path(partial_path(out))):
+            problem = problem or check_xdmf_path(p)
+    return problem
 
 
 def run(args, petsc_args) -> int:
@@ -109,6 +121,10 @@ def run(args, petsc_args) -> int:
     if isinstance(prepared, int):
         return prepared
     scene, out = prepared
+    if scene.data["output"].get("fields") and all(
+            b["element"] == "rigid" for b in scene.data["bodies"].values()):
+        return _fail("scene error at 'output.fields': the scene has no ANCF body (fields are "
+                     "the nodal positions and element measures of ANCF meshes)", 2)
     restart = _read_restart(args.restart, scene) if args.restart else None
     if isinstance(restart, int):
         return restart
@@ -183,7 +199,12 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
     stats, reason, status = None, "", 0
     with StopRequests(_world(), on_signal=stream.mark if stream is not None else None) as stop:
         output = scene.data["output"]
-        rec = ProbeRecorder(model, output["every"], progress, stream, stop, memory=False)
+        fields = output.get("fields")
+        if fields:
+            from .io.fields import FieldRecorder
+            fields = FieldRecorder(model, fields["every"], stream, stop)
+        rec = ProbeRecorder(model, output["every"], progress, stream, stop, memory=False,
+                            fields=fields or None)
         t_start = 0.0
         if restart is not None:
             state, series, attrs = restart
@@ -230,6 +251,9 @@ def _close(stream, summary, integ, rec, status) -> int:
         attrs.update(summary_attributes(summary))
         try:
             path = stream.close(complete, summary.get("reason", ""), attrs)
+            if rec.fields is not None:
+                from .io.fields import write_xdmf
+                summary["xdmf"] = write_xdmf(path)
         except OSError as exc:
             status = _fail(f"could not finish the result file {stream.path!r}: {exc}", 1)
             complete = False

@@ -79,7 +79,46 @@ class Model:
         return self.dofmap.create_vec()
 
     def create_mat(self) -> PETSc.Mat:
-        return self.dofmap.create_mat()
+        """A matrix on the model's pattern: a duplicate of the mass matrix's structure (its
+        COO map included), so the sparsity pattern is built once per model."""
+        return self.mass.mat.duplicate(copy=False)
+
+    def near_null_space(self) -> PETSc.NullSpace:
+        """The rigid-body modes of the ANCF coordinates at the reference configuration, on the
+        free coordinates, orthonormalized (the near-null space GAMG needs, :mod:`.integrators.
+        solvers`): d translations t (δr = t, gradients unchanged) and the infinitesimal
+        rotations ω (3D: three, planar: one) about the centroid c of the nodes,
+        δr = ω × (r − c) and δr_i = ω × r_i for every gradient r_i. Collective."""
+        dm = self.dofmap
+        vdim, dpn = dm.vdim, dm.dofs_per_node
+        owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
+        rows = dm.eq_loc[owned] - dm.rstart
+        gl = dm.global_ldofs[owned]
+        node, vec, comp = gl // dpn, (gl % dpn) // vdim, gl % vdim
+        e = self.e_ref.reshape(-1, dpn // vdim, vdim)
+        c = e[:, 0].mean(axis=0)
+        v = e[node, vec] - np.where(vec[:, None] == 0, c, 0.0)      # (n, vdim): r − c or r_i
+        modes = [((vec == 0) & (comp == k)).astype(float) for k in range(vdim)]
+        if vdim == 3:
+            for k in range(3):                                        # (e_k × v)_comp
+                w = np.cross(np.eye(3)[k], v)
+                modes.append(w[np.arange(len(v)), comp])
+        else:
+            w = np.stack([-v[:, 1], v[:, 0]], axis=1)
+            modes.append(w[np.arange(len(v)), comp])
+        V = np.zeros((dm.n_owned, len(modes)))
+        V[rows] = np.stack(modes, axis=1)
+        mpi = self.comm.tompi4py()
+        for _ in range(2):                      # orthonormal: V U Λ^(-1/2) from VᵀV = U Λ Uᵀ
+            lam, U = np.linalg.eigh(mpi.allreduce(V.T @ V))
+            keep = lam > 1e-12 * lam.max()                        # dependent modes dropped
+            V = V @ (U[:, keep] / np.sqrt(lam[keep]))
+        vecs = []
+        for k in range(V.shape[1]):
+            x = self.create_vec()
+            x.setArray(V[:, k])
+            vecs.append(x)
+        return PETSc.NullSpace().create(constant=False, vectors=vecs, comm=self.comm)
 
     def initial_state(self) -> tuple[PETSc.Vec, PETSc.Vec]:
         """Free coordinates at the reference configuration, and the initial velocities."""
@@ -193,6 +232,48 @@ class Model:
         self.comm.tompi4py().Allreduce(out, total)
         return total
 
+    def field_cells(self) -> list[tuple[str, str, np.ndarray]]:
+        """The cells of field output (:mod:`.io.fields`): (body, element family, global node
+        connectivity (n_el, nodes_per_element)) of every ANCF body, in body order."""
+        return [(b.name, b.element.NAME, b.conn + b.node_offset)
+                for b in self.bodies if not b.rigid]
+
+    def field_values(self, x: PETSc.Vec):
+        """Nodal positions r of every node (n_nodes, vdim) and the element measures
+        (:mod:`.kernels.measures`: mean det J, mean ‖ε‖) of every cell of
+        :meth:`field_cells` (n_cells, 2), gathered on rank 0 (None elsewhere). Each rank
+        contributes its owned nodes and its elements. Collective."""
+        from .kernels.measures import MEASURES
+
+        dm = self.dofmap
+        dpn, vdim = dm.dofs_per_node, dm.vdim
+        dm.gather(x, self.e_fixed_loc, self.e_loc)
+        owned = np.flatnonzero(dm.partition.owner[dm.local_nodes] == dm.partition.rank)
+        nodes = dm.local_nodes[owned]
+        r = self.e_loc.reshape(-1, dpn)[owned, :vdim]
+        internal = {t.block.name: t for t in self.terms if hasattr(t, "G") and t.kind == "internal"}
+        cells, first, offset = [], [], 0
+        for k, (name, _, conn) in enumerate(self.field_cells()):
+            sl = dm.partition.el_slices[k]
+            term = internal[name]
+            out = np.zeros((len(term.block), 2))
+            if len(out):
+                MEASURES[vdim](self.e_loc.reshape(-1, vdim), term.block.conn_nv, term.G,
+                               term.wdet, out)
+            cells.append(out)
+            first.append(offset + sl.start)
+            offset += len(conn)
+        parts = self.comm.tompi4py().gather((nodes, r, first, cells), root=0)
+        if parts is None:
+            return None
+        positions = np.full((dm.n_nodes, vdim), np.nan)
+        measures = np.full((offset, 2), np.nan)
+        for nodes, r, first, cells in parts:
+            positions[nodes] = r
+            for f, c in zip(first, cells):
+                measures[f: f + len(c)] = c
+        return positions, measures
+
     def jacobian_values(self, t, x, xdot, shift_v: float, shift_a: float) -> np.ndarray:
         """COO values of J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M on ``dofmap.coo_pattern()``,
         without a Mat (for integrators embedding J in a larger matrix, e.g. ts_alpha's
@@ -202,13 +283,17 @@ class Model:
         self.jacobian_calls += 1
         self._gather(x, xdot)
         vals = self._jvals
-        if shift_a != 0.0:
-            np.multiply(self.mass.values, shift_a, out=vals)
-        else:
-            vals[:] = 0.0
+        fresh = set(self.dofmap.blocks)      # blocks not yet written: the first term replaces
         for term in self.terms:
             if term.has_tangent:
-                term.add_jacobian(t, self.e_loc, self.edot_loc, vals,
-                                  self._offsets[term.block.name], shift_v)
+                name = term.block.name
+                term.add_jacobian(t, self.e_loc, self.edot_loc, vals, self._offsets[name],
+                                  shift_v, replace=name in fresh)
+                fresh.discard(name)
+        for name in fresh:                   # blocks without a tangent term (rigid bodies)
+            o, b = self._offsets[name], self.dofmap.blocks[name]
+            vals[o: o + len(b) * b.n_dof ** 2] = 0.0
+        if shift_a != 0.0:
+            self.mass.add_to(vals, shift_a)
         EV_JACOBIAN.end()
         return vals

@@ -82,6 +82,11 @@ class DofMap:
         self.free_ldofs = np.flatnonzero(free)
         self.free_lf = lf[self.free_ldofs]
         self.n_local_dofs = gdofs.size
+        # block size of the matrices: the node vectors (vdim coordinates each) when every
+        # node vector is either wholly free or wholly fixed (GAMG aggregates node vectors)
+        vec_fixed = np.asarray(fixed, dtype=bool).reshape(-1, self.vdim)
+        whole = bool(np.all(vec_fixed.all(axis=1) | ~vec_fixed.any(axis=1)))
+        self.block_size = self.vdim if whole else 1
         self.blocks = {}
         for n, sl in zip(names, part.el_slices):
             conn_l = np.searchsorted(self.local_nodes, np.asarray(blocks[n])[sl])
@@ -147,15 +152,17 @@ class DofMap:
 
     # ------------------------------------------------------------------ matrices
     def coo_pattern(self):
-        """COO (i, j) of all element and node blocks, in block order, element-major, row-major blocks."""
-        ii, jj = [], []
+        """COO (i, j) of all element and node blocks, in block order, element-major, row-major
+        blocks (PETSc integers, written in place: no 64-bit temporaries)."""
+        total = sum(len(b) * b.n_dof ** 2 for b in self.blocks.values())
+        ii, jj = np.empty(total, INT), np.empty(total, INT)
+        o = 0
         for b in self.blocks.values():
-            n = b.n_dof
-            ii.append(np.repeat(b.eq, n, axis=1).ravel())
-            jj.append(np.tile(b.eq, (1, n)).ravel())
-        if not ii:
-            return np.zeros(0, INT), np.zeros(0, INT)
-        return np.concatenate(ii).astype(INT), np.concatenate(jj).astype(INT)
+            n, k = b.n_dof, len(b) * b.n_dof ** 2
+            ii[o: o + k].reshape(len(b), n, n)[...] = b.eq[:, :, None]
+            jj[o: o + k].reshape(len(b), n, n)[...] = b.eq[:, None, :]
+            o += k
+        return ii, jj
 
     def block_offsets(self) -> dict:
         """Offset of each block's values in the COO value array."""
@@ -171,6 +178,8 @@ class DofMap:
         A = PETSc.Mat().create(comm=self.comm)
         A.setSizes(((self.n_owned, self.n_global), (self.n_owned, self.n_global)))
         A.setType(PETSc.Mat.Type.AIJ)
+        if self.block_size > 1:
+            A.setBlockSize(self.block_size)
         A.setOption(PETSc.Mat.Option.IGNORE_OFF_PROC_ENTRIES, False)
         i, j = self.coo_pattern()
         A.setPreallocationCOO(i, j)

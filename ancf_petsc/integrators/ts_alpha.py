@@ -90,10 +90,11 @@ class TSAlpha(Integrator):
         self.eqs = eqs
         F, J = eqs.create_vec(), eqs.create_mat()
         xq, xv = m.create_vec(), m.create_vec()
-        ts = U = V = estimator = self.alpha2 = None
+        ts = U = V = estimator = self.alpha2 = near_null = None
         try:
+            near_null = None if m.constraints else m.near_null_space()
             ts = self._setup_ts(eqs, F, J, m.dofmap.n_global + (eqs.cs.m if m.constraints else 0),
-                                dt)
+                                dt, near_null)
             eqs.attach(ts, self.parameters)
             self.alpha2 = Alpha2State(ts, F)
             if r is None:
@@ -118,7 +119,7 @@ class TSAlpha(Integrator):
             if core is not None:
                 core.release(st)
                 core.destroy()
-            for o in (ts, J, F, U, V, xq, xv, estimator, self.alpha2):
+            for o in (ts, J, F, U, V, xq, xv, estimator, self.alpha2, near_null):
                 if o is not None:
                     o.destroy()
             eqs.destroy()
@@ -273,7 +274,7 @@ class TSAlpha(Integrator):
         return st, core
 
     # ------------------------------------------------------------------ TS set-up
-    def _setup_ts(self, eqs, F, J, n_global, dt) -> PETSc.TS:
+    def _setup_ts(self, eqs, F, J, n_global, dt, near_null=None) -> PETSc.TS:
         """ALPHA2 with the scene's Newton settings and ρ∞ (checked, DESIGN §7)."""
         s = self.settings
         ts = PETSc.TS().create(comm=self.comm)
@@ -290,7 +291,7 @@ class TSAlpha(Integrator):
         ts.setMaxStepRejections(s.max_rejections)
         ts.setErrorIfStepFails(False)            # divergence is reported by the reason
         snes = ts.getSNES()
-        configure_snes(snes, s, n_global)
+        self.linear_solver = configure_snes(snes, s, n_global, near_null, J)
         petsc_adapt = s.tol is not None and s.error_norm == "petsc"
         internal = {"ts_alpha_radius": s.rho_infinity,
                     "ts_adapt_type": "basic" if petsc_adapt else "none"}

@@ -14,7 +14,7 @@ up from here. Node references (counts, node sets, coordinate names) live in
 from __future__ import annotations
 
 from ..checks import POSITIVE, at_least
-from ..kinds import FLOAT, IDENT, INT, STRING
+from ..kinds import FIELDS, FLOAT, IDENT, INT, STRING
 from ..spec import OPTIONAL, Computed, Field, Section, Table
 from .bodies import BODY, POINT_MASS
 from .constraints import CONSTRAINT, JOINT_TYPES
@@ -43,6 +43,10 @@ OUTPUT = Table(fields=(
     Field("checkpoint_file", STRING, "Checkpoint file (latest state only, replaced "
           "atomically).", default=Computed(lambda root: None, "<output file stem>"
                                                                   ".checkpoint.h5")),
+    Field("fields", FIELDS, "Field output for ParaView: the nodal positions and, per element, "
+          "the mean det J and Green-Lagrange strain norm, at t = 0, every N accepted steps "
+          "and the last, into /fields of the result file, with `<file stem>.xdmf` beside it "
+          "(a time series ParaView opens). Omitted: no fields.", default=OPTIONAL),
 ))
 
 # ---------------------------------------------------------------- sections
