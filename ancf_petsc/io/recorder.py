@@ -39,6 +39,7 @@ class ProbeRecorder:
         self.recorded = 0              # rows recorded
         self._last = None              # t of an observed state not yet recorded
         self._x_last = None            # its coordinates (probes are evaluated on kept rows only)
+        self._last_values = None       # or its probe values, restored from a checkpoint
         self._memory = ([], []) if stream is None and memory else None
         self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
         if stream is not None:
@@ -59,7 +60,7 @@ class ProbeRecorder:
             if self._x_last is None:
                 self._x_last = x.duplicate()
             x.copy(self._x_last)
-            self._last = t
+            self._last, self._last_values = t, None
         if self.fields is not None:
             self.fields(t, x, v)                # collective
         if self.progress is not None:
@@ -83,16 +84,22 @@ class ProbeRecorder:
 
     def checkpoint_state(self) -> dict:
         """What a restarted run needs to record the same rows (the rows are the stream's)."""
-        last = self._last
         return {"calls": self.calls, "t_first": self.t_first, "t_last": self.t_last,
-                "recorded": self.recorded, "last_t": None if last is None else last[0],
-                "last_values": None if last is None else np.asarray(last[1])}
+                "recorded": self.recorded, "last_t": self._last,
+                "last_values": None if self._last is None else self._last_probes()}
 
     def restore_state(self, state: dict):
         self.calls, self.recorded = int(state["calls"]), int(state["recorded"])
         self.t_first, self.t_last = state["t_first"], state["t_last"]
-        self._last = (None if state["last_t"] is None
-                      else (state["last_t"], np.asarray(state["last_values"])))
+        self._last = state["last_t"]
+        self._last_values = (None if state["last_t"] is None
+                             else np.asarray(state["last_values"]))
+
+    def _last_probes(self):
+        """Probe values of the last unrecorded state (collective)."""
+        if self._last_values is not None:                 # restored from a checkpoint
+            return self._last_values
+        return self.model.probe_values(self._x_last)
 
     def _record(self, t, vals):
         self.recorded += 1
@@ -115,8 +122,8 @@ class ProbeRecorder:
     def finish(self):
         """Record the last observed state if it was not (``every`` > 1). Collective."""
         if self._last is not None:
-            self._record(self._last, self.model.probe_values(self._x_last))
-            self._last = None
+            self._record(self._last, self._last_probes())
+            self._last = self._last_values = None
         if self._x_last is not None:
             self._x_last.destroy()
             self._x_last = None
