@@ -124,6 +124,27 @@ class Model:
         dm.end_residual(w, f)
         EV_RESIDUAL.end()
 
+    def term_residual(self, t: float, x: PETSc.Vec, xdot: PETSc.Vec | None, terms,
+                      f: PETSc.Vec):
+        """f = Σ sign·Q of the given ``terms`` only (their part of R; not counted as a residual
+        evaluation: used by the energy accounting, :mod:`ancf_petsc.energy`). Collective."""
+        self._gather(x, xdot)
+        dm = self.dofmap
+        w = dm.begin_residual()
+        with w.localForm() as lf:
+            r = lf.getArray()
+            for term in terms:
+                term.add_residual(t, self.e_loc, self.edot_loc, r, dm)
+        dm.end_residual(w, f)
+
+    def strain_energy(self, x: PETSc.Vec, terms=None) -> float:
+        """U = Σ ∫ W dV0 of the elastic terms (each with ``strain_energy``; default: every term
+        that has one), summed over the ranks' elements. Collective."""
+        self.dofmap.gather(x, self.e_fixed_loc, self.e_loc)
+        terms = [t for t in self.terms if hasattr(t, "strain_energy")] if terms is None else terms
+        local = sum(float(t.strain_energy(self.e_loc)) for t in terms)
+        return self.comm.tompi4py().allreduce(local)
+
     def jacobian(self, t, x, xdot, shift_v: float, shift_a: float, J: PETSc.Mat):
         """J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M (assembled through the COO pattern)."""
         J.setValuesCOO(self.jacobian_values(t, x, xdot, shift_v, shift_a))  # assembles

@@ -40,3 +40,11 @@ class InternalForces(ElementTerm):
         self.kernels.internal_tangents(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
                                        self.params, Ke)
         K += Ke
+
+    def strain_energy(self, e_loc) -> float:
+        """U = Σ_el Σ_q wdet W(J) of this rank's elements (the law table's energy density,
+        kernel ``elastic_energy``); Q_int = ∂U/∂e."""
+        if len(self.block) == 0:
+            return 0.0
+        return self.kernels.elastic_energy(e_loc.reshape(-1, self.vdim), self.block.conn_nv,
+                                           self.G, self.wdet, self.law, self.params)

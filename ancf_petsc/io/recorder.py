@@ -5,6 +5,9 @@ step. :class:`ProbeRecorder` evaluates the probes there (collective: every rank)
 ``every``-th row and the last one, hands the rows to the :class:`~.stream.ResultStream` on
 rank 0, draws the progress bar and asks :class:`~.interrupt.StopRequests` whether all ranks
 must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step).
+With an ``energy`` account (:class:`ancf_petsc.energy.EnergyAccount`, ``[output] energy``) it
+is evaluated at every call (its work integrals need every accepted step) and recorded with
+the probes as ``/energy/<quantity>`` (unit J).
 """
 
 from __future__ import annotations
@@ -19,11 +22,12 @@ class ProbeRecorder:
 
     ``stream`` is the run's :class:`~.stream.ResultStream` on rank 0; without one the rows
     are kept in memory (:meth:`arrays`) unless ``memory`` is False (the other ranks of a
-    run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks).
+    run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks);
+    ``energy`` an energy account called as ``energy(t, x, v)`` (None: no energies).
     """
 
     def __init__(self, model, every: int = 1, progress=None, stream=None, stop=None,
-                 memory: bool = True):
+                 memory: bool = True, energy=None):
         self.model, self.every, self.progress = model, max(1, int(every)), progress
         self.stream, self.stop = stream, stop
         self.probes = list(model.probes)
@@ -31,16 +35,23 @@ class ProbeRecorder:
         self.t_first = self.t_last = None
         self.recorded = 0              # rows recorded
         self._last = None              # (t, values) of an observed state not yet recorded
-        self._memory = ([], []) if stream is None and memory else None
+        self._memory = ([], [], []) if stream is None and memory else None
+        self.energy = energy
         if stream is not None:
             stream.add_series("time")
             for p in self.probes:
                 stream.add_series(f"probes/{p.name}", len(p.columns), probe_attributes(p))
+            if energy is not None:
+                from ..energy import QUANTITIES
+                for name, doc in QUANTITIES.items():
+                    stream.add_series(f"energy/{name}", None, {"unit": "J", "description": doc})
 
     def __call__(self, t, x, v=None):
         keep = self.calls % self.every == 0
         self.calls += 1
         vals = self.model.probe_values(x)       # collective: every rank calls it
+        if self.energy is not None:
+            vals = (vals, self.energy(t, x, v))  # collective, every call (work integrals)
         if self.t_first is None:
             self.t_first = t
         self.t_last = t
@@ -56,13 +67,18 @@ class ProbeRecorder:
 
     def _record(self, t, vals):
         self.recorded += 1
+        energies = {}
+        if self.energy is not None:
+            vals, energies = vals
         if self._memory is not None:
             self._memory[0].append(t)
             self._memory[1].append(vals)
+            self._memory[2].append(energies)
             return
         if self.stream is None or (self.stop is not None and self.stop.failure):
             return
         row = {"time": t}
+        row.update({f"energy/{k}": e for k, e in energies.items()})
         for k, p in enumerate(self.probes):
             row[f"probes/{p.name}"] = vals[k, : len(p.columns)]
         try:
@@ -89,3 +105,8 @@ class ProbeRecorder:
         width = max((len(p.columns) for p in self.probes), default=0)
         v = np.asarray(self._memory[1], dtype=float).reshape(len(t), len(self.probes), width)
         return t, {p.name: v[:, k, : len(p.columns)] for k, p in enumerate(self.probes)}
+
+    def energies(self) -> dict:
+        """In-memory recording with an energy account: {quantity: (nt,)} (J)."""
+        rows = self._memory[2]
+        return {k: np.array([r[k] for r in rows]) for k in (rows[0] if rows else {})}

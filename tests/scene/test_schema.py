@@ -116,7 +116,7 @@ def test_defaults_filled_in():
     assert integ["rho_infinity"] == 1.0
     assert (integ["newton_rtol"], integ["newton_atol"], integ["newton_max_it"]) == (1e-10, 1e-8, 25)
     assert integ["petsc_options"] == {}
-    assert d["output"] == {"file": "results/mini.h5", "every": 1}
+    assert d["output"] == {"file": "results/mini.h5", "every": 1, "energy": False}
 
 
 def test_defaults_are_not_shared_between_scenes():

@@ -14,7 +14,7 @@ up from here. Node references (counts, node sets, coordinate names) live in
 from __future__ import annotations
 
 from ..checks import at_least
-from ..kinds import IDENT, INT, STRING
+from ..kinds import BOOL, IDENT, INT, STRING
 from ..spec import Computed, Field, Section, Table
 from .bodies import BODY, POINT_MASS
 from .constraints import CONSTRAINT, JOINT_TYPES
@@ -36,6 +36,9 @@ OUTPUT = Table(fields=(
                            "results/<scene.name>.h5")),
     Field("every", INT, "Record probes every N accepted steps.", default=1,
           check=at_least(1)),
+    Field("energy", BOOL, "Record the energy balance /energy/{kinetic, strain, dissipated, "
+          "external_work, constraint_work, total} (J) at the recorded times; evaluated at "
+          "every accepted step (README 'Energy accounting').", default=False),
 ))
 
 # ---------------------------------------------------------------- sections
