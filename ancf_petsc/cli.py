@@ -3,6 +3,8 @@
     ancf-petsc run SCENE.toml [--out FILE.h5] [--set key.path=value ...] [PETSc options]
     mpirun -n N ancf-petsc run SCENE.toml ...
     ancf-petsc modes SCENE.toml [--modes N] [--at reference|static] [--out FILE.h5] [--set ...]
+    ancf-petsc sweep SCENE.toml --vary KEY=V1,V2 [--vary ...] [--jobs N] [--ranks R]
+                     [--index I] --out DIR      (a grid of runs, :mod:`.sweep`)
 
 Arguments that start with a single dash and are not ours (``-log_view``,
 ``-ancf_snes_monitor``, ...) go to PETSc's options database; the integrators use the options
@@ -43,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     m.add_argument("--no-table", dest="quiet_table", action="store_true",
                    help="print only the JSON summary")
+    from .sweep import add_parser
+    add_parser(sub)
     return p
 
 
@@ -152,8 +156,12 @@ def _integrate(args, scene, model, integ, stream) -> int:
     t0 = time.perf_counter()
     stats, reason, status = None, "", 0
     with StopRequests(_world(), on_signal=stream.mark if stream is not None else None) as stop:
+        energy = None
+        if scene.data["output"]["energy"]:
+            from .energy import EnergyAccount
+            energy = EnergyAccount(model)
         rec = ProbeRecorder(model, scene.data["output"]["every"], progress, stream, stop,
-                            memory=False)
+                            memory=False, energy=energy)
         try:
             stats = integ.run(rec)
         except Exception as exc:
@@ -283,6 +291,9 @@ def _main(argv=None) -> int:
     petsc_args = rest   # single-dash options (and their values) for PETSc
     if args.command == "run":
         return run(args, petsc_args)
+    if args.command == "sweep":              # a parent of runs: no PETSc, no MPI here
+        from .sweep import run_sweep
+        return run_sweep(args, petsc_args)
     return modes(args, petsc_args)
 
 
