@@ -13,8 +13,9 @@ Point ``i`` is ``ancf-petsc run SCENE --set ... --out DIR/points/p<i>.h5 --quiet
 process (under ``mpirun -n R`` with ``--ranks R``; the launcher is ``$ANCF_MPIRUN``, default
 ``mpirun``), ``--jobs N`` of them at a time; its JSON summary line and status go to
 ``DIR/points/p<i>.json``, its standard output and error to ``DIR/points/p<i>.out`` and ``.log``. A point whose result
-is complete (JSON with ``complete`` true and the result file present) is skipped, so a rerun
-resumes an interrupted or partly failed sweep. ``--index I`` runs point I only (one task of a
+is complete (JSON with ``complete`` true, the same varied values, and the result file present)
+is skipped, so a rerun resumes an interrupted or partly failed sweep (a changed grid reruns
+the points whose values changed). ``--index I`` runs point I only (one task of a
 scheduler's job array: ``--index $SLURM_ARRAY_TASK_ID``).
 
 At the end ``DIR/summary.json`` (``{"scene", "vary", "set", "points": [...]}``) and
@@ -40,7 +41,7 @@ from dataclasses import dataclass
 
 __all__ = ["split_values", "grid", "Point", "run_sweep", "add_parser"]
 
-SUMMARY_KEYS = ("method", "ranks", "wall_time_s", "steps_accepted", "steps_rejected",
+SUMMARY_KEYS = ("method", "ranks", "wall_time_s", "cpu_time_s", "steps_accepted", "steps_rejected",
                 "force_evaluations", "jacobian_evaluations", "newton_iterations",
                 "outer_iterations", "factorizations", "t_final", "step_size_min",
                 "step_size_max", "complete", "reason", "output")
@@ -110,8 +111,10 @@ class Point:
             return None
 
     def complete(self) -> bool:
+        """A stored complete result of this very point (same values: a changed grid reruns)."""
         rec = self.record()
-        return bool(rec and rec.get("status") == "complete" and os.path.exists(self.path("h5")))
+        return bool(rec and rec.get("status") == "complete" and rec.get("values") == self.values
+                    and os.path.exists(self.path("h5")))
 
 
 def grid(vary: list[tuple[str, list[str]]], root: str) -> list[Point]:
@@ -217,8 +220,10 @@ def write_summary(root: str, scene: str, vary, sets, points: list[Point]) -> lis
     rows = []
     for p in points:
         rec = p.record() or {}
+        if rec.get("values") != p.values:          # a record of another grid's point
+            rec = {}
         status = rec.get("status", "pending")
-        if status == "complete" and not os.path.exists(p.path("h5")):
+        if status == "complete" and not p.complete():
             status = "pending"
         rows.append({"index": p.index, "values": p.values, "status": status,
                      "result": p.path("h5") if status == "complete" else None,

@@ -54,6 +54,9 @@ class RunStats:
     initial_residuals: list = field(default_factory=list)
     """[‖C‖∞, ‖C_q q̇ + C_t‖∞, ‖C_q q̈ − Q_c‖∞] of the consistent state at t = 0 (constrained
     scenes)."""
+    cpu_time_s: float = 0.0
+    """Processor time of the integration (the process's, largest over the ranks): unlike
+    ``wall_time_s`` it does not count the time other processes held the cores."""
 
     def summary(self) -> dict:
         return asdict(self)
@@ -93,7 +96,7 @@ class Integrator(ABC):
     def run(self, observer=None) -> RunStats:
         """Integrate; the wall time excludes the one-time JIT compilation (model.warm_up)."""
         self.model.warm_up()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
         observe = _StepSizes(observer or (lambda t, x, v=None: None))
         try:
@@ -107,6 +110,7 @@ class Integrator(ABC):
             stats.force_evaluations = self.model.residual_calls
             stats.jacobian_evaluations = self.model.jacobian_calls
             stats.wall_time_s = self.coll.max(time.perf_counter() - t0)
+            stats.cpu_time_s = self.coll.max(time.process_time() - c0)
         return stats
 
     def consistent_start(self, core, q0, v0, stats):

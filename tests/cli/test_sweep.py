@@ -64,6 +64,11 @@ def test_grid_with_two_jobs_then_a_rerun_skips(capsys, shared_tmp):
                       "bodies.beam.elements=2,4", "--jobs", "2", "--out", root, *FAST)
     assert status == 0 and (s["ran"], s["skipped"], s["complete"]) == (0, 4, 4)
     assert [os.path.getmtime(p["result"]) for p in doc["points"]] == mtimes
+    # a changed grid: point 1 now has other values and runs again, point 0 is kept
+    status, s = sweep(capsys, "--vary", "integrator.dt=1e-3,2.5e-4", "--vary",
+                      "bodies.beam.elements=2", "--out", root, *FAST)
+    assert status == 0 and (s["ran"], s["skipped"]) == (1, 1)
+    assert [int(x["steps_accepted"]) for x in rows(root)] == [2, 8]
 
 
 def test_index_runs_one_point_and_the_rest_resumes(capsys, shared_tmp):

@@ -1,0 +1,268 @@
+#!/usr/bin/env python
+"""Hard cases that must stay numerically stable, each run with every method that accepts it.
+
+    python scripts/hard_cases.py [--quick] [--cases NAME ...] [--jobs N] [--out-dir DIR]
+
+Every (case, method) is one point of an ``ancf-petsc sweep`` per case (resumable: a rerun
+skips complete runs) with ``output.energy = true``, and is classified
+
+* ``ok``: the run completed, no probe or energy value is NaN, the energy residual ``total`` is
+  within the case's bound (BOUNDS: a fraction of the case's energy scale, the largest of
+  max T, max |U|, max |W_ext|, max |W_c|), the constraint probes hold to 1e-8 and the case's
+  own checks pass (elastica tip against the closed form, det J > 0, rigid spin phase);
+* ``refused: <reason>``: the run stopped with a clear message naming the reason (a step budget
+  ``max_steps``, an inversion, an unsupported combination: exit status 1 or 2 without a
+  traceback);
+* ``failed: <reason>``: a crash (traceback, signal), a NaN, or a wrong answer (a bound or a
+  check not met): a defect.
+
+The methods' step budgets (``max_steps``) are set so that a method bounded by h ω_max ≲ 1 on a
+stiff case refuses within minutes instead of running for hours. ``--quick`` shortens every
+horizon (QUICK_T_END). The last line of standard output is the JSON
+``{case: {method: "ok" | "refused: ..." | "failed: ..."}}``; ``hard_cases.json`` in the output
+directory also holds every run's measured values. Exit status 1 if anything failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+EX = ROOT / "examples"
+CONSTRAINT_TOL = 1e-8
+
+# --------------------------------------------------------------------------- methods
+M = {
+    "ts_alpha": {"method": "ts_alpha", "rho_infinity": 0.9},
+    "ts_alpha_adaptive": {"method": "ts_alpha", "tol": 1e-6},
+    "tlismni_hht_newton": {"method": "tlismni_hht", "alpha": -0.3, "outer": "newton"},
+    "tlismni_adams_newton": {"method": "tlismni_adams", "outer": "newton", "order": 2,
+                             "error_components": "coordinates", "tol": 1e-6},
+    "tlismni_adams": {"method": "tlismni_adams", "tol": 1e-6},
+    "tlismni_hht": {"method": "tlismni_hht", "alpha": -0.3},
+    "explicit_adams": {"method": "explicit_adams", "tol": 1e-6},
+    "static": {"method": "static"},
+}
+BUDGET = 50000
+"""max_steps of every dynamic run: a method that needs more refuses (a step budget)."""
+
+
+def _spin_sets(omega):
+    return ["constraints=[]", "loads=[]", "materials.steel.damping=navier_stokes",
+            "materials.steel.viscosity=1e6",
+            'initial_velocities=[{body="beam", velocity=[0.0, 0.0, 0.0], '
+            f'angular_velocity=[0.0, {omega!r}, 0.0], center=[0.5, 0.0, 0.0]}}]']
+
+
+def _elastica_sets():
+    # L/h = 50 (h = 0.02 m), nu = 0, P = 10 EI / L^2 downward at the tip, 20 elements
+    EI = 2.0e11 * 0.02 ** 4 / 12
+    return ["bodies.beam.height=0.02", "bodies.beam.width=0.02", "bodies.beam.elements=20",
+            f"loads.0.force=[0.0, 0.0, {-10.0 * EI!r}]"]
+
+
+CASES = {
+    # name: (scene, sets, t_end, quick t_end, {method: extra keys}, bound of |total| / scale,
+    #        checks)
+    "pendulum_2e11": ("planar_pendulum.toml", ["materials.steel.young=2e11"], 1.0, 0.02,
+                      {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-4},
+                       "tlismni_hht_newton": {"dt": 1e-4}, "tlismni_adams_newton": {},
+                       "explicit_adams": {"dt": 1e-5}, "tlismni_adams": {"dt": 1e-5},
+                       "tlismni_hht": {"dt": 4.9e-7}},
+                      1e-2, ("pin",)),
+    "pendulum_10s": ("planar_pendulum.toml", ["materials.steel.young=2e7"], 10.0, 1.0,
+                     {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-3, "rho_infinity": 1.0},
+                      "tlismni_hht_newton": {"dt": 1e-3, "alpha": 0.0},
+                      "tlismni_adams_newton": {}, "tlismni_adams": {"dt": 1e-5},
+                      "explicit_adams": {"dt": 1e-5}},
+                     1e-3, ("pin", "no_secular_growth")),
+    "spinning_beam": ("cantilever_dynamic.toml", _spin_sets(100.0), 10.0, 0.1,
+                      {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-4, "rho_infinity": 1.0},
+                       "tlismni_adams_newton": {}, "explicit_adams": {"dt": 1e-6}},
+                      1e-3, ("no_dissipation", "spin_phase")),
+    "tire_step": ("tire_pressurization.toml", ["loads.0.ramp=constant"], 0.1, 0.01,
+                  {"ts_alpha": {"dt": 1e-4}, "ts_alpha_adaptive": {"dt": 1e-5}},
+                  5e-2, ()),
+    "tire_ramp": ("tire_pressurization.toml", [], 0.1, 0.01,
+                  {"ts_alpha": {"dt": 1e-4}, "ts_alpha_adaptive": {"dt": 1e-5}},
+                  5e-2, ()),
+    "elastica_k10": ("cantilever_static.toml", _elastica_sets(), 5.0, 5.0,
+                     {"static": {"dt": 0.25}}, None, ("elastica",)),
+    "slider_crank_dead_centre": ("slider_crank_flexible.toml", [], 1.2, 0.1,
+                                 {"tlismni_adams": {}, "tlismni_adams_newton": {},
+                                  "tlismni_hht_newton": {"dt": 1e-4},
+                                  "ts_alpha_adaptive": {}},
+                                 1e-2, ("slider_on_line",)),
+}
+for _law in ("neo_hookean", "mooney_rivlin"):
+    for _form in ("paper", "isochoric"):
+        CASES[f"rubber_{_law}_{_form}"] = (
+            "pendulum_moving_base.toml",
+            [f"bodies.pendulum.material={_law}", f"materials.{_law}.form={_form}",
+             f"materials.{_law}.k=1e9"], 1.0, 0.02,
+            {"ts_alpha": {"dt": 1e-5, "rho_infinity": 1.0}, "ts_alpha_adaptive": {"dt": 1e-6},
+             "tlismni_adams_newton": {"dt": 1e-6}, "tlismni_hht_newton": {"dt": 1e-5}},
+            5e-2, ("det_J",))
+
+
+# --------------------------------------------------------------------------- checks
+def elastica_tip(k: float = 10.0) -> tuple[float, float]:
+    """(horizontal, vertical) tip displacement / L of the inextensible elastica under a tip
+    load with PL²/EI = k: θ'' = −k cos θ (s ∈ [0, 1]), θ(0) = 0, θ'(1) = 0 (scipy)."""
+    import numpy as np
+    from scipy.integrate import solve_bvp
+
+    s = np.linspace(0.0, 1.0, 201)
+    guess = np.vstack([0.5 * np.pi * s * (2 - s), 0.5 * np.pi * 2 * (1 - s)])
+    sol = solve_bvp(lambda s, y: np.vstack([y[1], -k * np.cos(y[0])]),
+                    lambda a, b: np.array([a[0], b[1]]), s, guess, tol=1e-10)
+    th = sol.sol(np.linspace(0, 1, 4001))[0]
+    x = np.trapezoid(np.cos(th), dx=1 / 4000)
+    y = np.trapezoid(np.sin(th), dx=1 / 4000)
+    return 1.0 - x, y
+
+
+def check(case: str, h5: str, bound, checks) -> tuple[str, dict]:
+    """("ok" or "failed: <why>", measured values) of one complete run."""
+    import h5py
+    import numpy as np
+
+    with h5py.File(h5, "r") as f:
+        t = f["time"][:]
+        probes = {k: f["probes"][k][:] for k in f["probes"]}
+        e = {k: f["energy"][k][:] for k in f["energy"]} if "energy" in f else {}
+    vals = {"t_end": float(t[-1]), "rows": int(len(t))}
+    bad = [k for k, v in {**probes, **e}.items() if not np.isfinite(v).all()]
+    if bad:
+        return f"failed: NaN in {bad}", vals
+    if e:
+        scale = max(e["kinetic"].max(), abs(e["strain"]).max(), abs(e["external_work"]).max(),
+                    abs(e["constraint_work"]).max(), 1e-300)
+        vals.update(energy_scale=float(scale), total_max=float(abs(e["total"]).max()),
+                    total_end=float(e["total"][-1]), dissipated=float(e["dissipated"][-1]))
+        if bound is not None and abs(e["total"]).max() > bound * scale:
+            return (f"failed: energy residual max |total| = {abs(e['total']).max():.3g} J > "
+                    f"{bound:g} x {scale:.3g} J"), vals
+    for c in checks:
+        if c == "pin":
+            p = probes["pin"]
+            drift = float(np.sqrt(((p - p[0]) ** 2).sum(axis=1)).max())
+            vals["pin_drift"] = drift
+            if drift > CONSTRAINT_TOL:
+                return f"failed: pin drift {drift:.3g} m > {CONSTRAINT_TOL:g}", vals
+        elif c == "slider_on_line":
+            dev = float(abs(probes["slider"][:, 1]).max())
+            vals["slider_off_line"] = dev
+            if dev > CONSTRAINT_TOL:
+                return f"failed: slider off its line by {dev:.3g} m > {CONSTRAINT_TOL:g}", vals
+        elif c == "det_J":
+            vals["det_J_min"] = float(probes["det_J"].min())
+            if probes["det_J"].min() <= 0:
+                return f"failed: det J = {probes['det_J'].min():.3g} <= 0 (inversion)", vals
+        elif c == "no_secular_growth":
+            tot = e["total"]
+            n = len(tot)
+            first, last = abs(tot[: n // 2]).max(), abs(tot[n // 2:]).max()
+            vals.update(total_first_half=float(first), total_second_half=float(last))
+            if last > 2.0 * first + 1e-9 * vals["energy_scale"]:
+                return (f"failed: energy residual grows: {first:.3g} J (first half), "
+                        f"{last:.3g} J (second)"), vals
+        elif c == "no_dissipation":
+            frac = e["dissipated"][-1] / e["kinetic"][0]
+            vals["dissipated_fraction"] = float(frac)
+            if frac > 1e-4:
+                return f"failed: rigid spin dissipated {frac:.3g} of T", vals
+        elif c == "spin_phase":
+            tip = probes["tip"]
+            ang = np.unwrap(np.arctan2(-tip[:, 2], tip[:, 0] - 0.5))
+            err = float(abs((ang[-1] - ang[0]) - 100.0 * (t[-1] - t[0])))
+            vals["spin_phase_error_rad"] = err
+            if err > 1e-3 * max(1.0, 100.0 * t[-1]):
+                return f"failed: spin phase off by {err:.3g} rad", vals
+        elif c == "elastica":
+            ux, uz = elastica_tip(10.0)
+            tip = probes["tip"][-1]
+            got = (1.0 - tip[0], -tip[2])
+            vals.update(elastica=[ux, uz], tip=[float(got[0]), float(got[1])])
+            if abs(got[0] - ux) > 0.01 * ux or abs(got[1] - uz) > 0.01 * uz:
+                return (f"failed: tip ({got[0]:.4f}, {got[1]:.4f}) L, elastica "
+                        f"({ux:.4f}, {uz:.4f}) L"), vals
+    return "ok", vals
+
+
+def classify(point: dict) -> str | None:
+    """"refused: ..." / "failed: ..." for a run that did not complete (None if complete)."""
+    if point["status"] == "complete":
+        return None
+    reason = (point.get("summary") or {}).get("reason") or point.get("reason") or ""
+    log = ""
+    try:
+        log = pathlib.Path(point["log"]).read_text()
+    except (OSError, KeyError, TypeError):
+        pass
+    if "Traceback" in log or point.get("exit_status") not in (1, 2):
+        return f"failed: crashed (exit {point.get('exit_status')}): {reason or log[-300:]}"
+    return f"refused: {reason or log.strip().splitlines()[-1] if log.strip() else reason}"
+
+
+def run_case(name, quick, out, jobs) -> dict:
+    scene, sets, t_end, t_quick, methods, bound, checks = CASES[name]
+    t_end = t_quick if quick else t_end
+    labels = list(methods)
+    tables = []
+    for lb in labels:
+        keys = {**M[lb], "t_end": t_end, **methods[lb]}
+        if lb != "static":
+            keys.setdefault("max_steps", BUDGET)
+        tables.append("{" + ", ".join(f"{k} = {json.dumps(v) if isinstance(v, str) else repr(v)}"
+                                      for k, v in keys.items()) + "}")
+    d = out / name
+    cmd = [sys.executable, "-m", "ancf_petsc", "sweep", str(EX / scene), "--vary",
+           "integrator=" + ",".join(tables), "--out", str(d), "--jobs", str(jobs),
+           "--set", "output.energy=true"]
+    for s in sets:
+        cmd += ["--set", s]
+    res = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
+    if res.returncode == 2:
+        return {lb: "failed: the sweep refused the case's input (exit 2)" for lb in labels}
+    points = json.loads((d / "summary.json").read_text())["points"]
+    verdicts, measured = {}, {}
+    for lb, pt in zip(labels, points):
+        rec = json.loads((d / "points" / f"p{pt['index']:04d}.json").read_text())
+        pt = {**pt, "exit_status": rec.get("exit_status"),
+              "log": str(d / "points" / f"p{pt['index']:04d}.log")}
+        v = classify(pt)
+        if v is None:
+            v, vals = check(name, pt["result"], bound, checks)
+            vals["cpu_s"] = pt["summary"].get("cpu_time_s")
+            vals["steps"] = pt["summary"].get("steps_accepted")
+            measured[lb] = vals
+        verdicts[lb] = v
+        print(f"hard_cases: {name:32s} {lb:22s} {v}", file=sys.stderr, flush=True)
+    return {"verdicts": verdicts, "measured": measured, "t_end": t_end, "bound": bound}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="short horizons (QUICK t_end)")
+    p.add_argument("--cases", nargs="+", choices=list(CASES))
+    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--out-dir", default=str(ROOT / "results" / "hard_cases"))
+    args = p.parse_args(argv)
+    out = pathlib.Path(args.out_dir) / ("quick" if args.quick else "full")
+    out.mkdir(parents=True, exist_ok=True)
+    results = {c: run_case(c, args.quick, out, args.jobs) for c in (args.cases or CASES)}
+    (out / "hard_cases.json").write_text(json.dumps(results, indent=1))
+    verdicts = {c: r["verdicts"] for c, r in results.items()}
+    print(json.dumps(verdicts), flush=True)
+    return 1 if any(v.startswith("failed") for r in verdicts.values() for v in r.values()) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
