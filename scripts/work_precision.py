@@ -24,7 +24,8 @@ from its start over the run: the constraint drift, if the scene has that probe).
 The paper's own settings are marked points: TLISMNI/Adams with its defaults η = 10, n_it = 5
 (tol 1e-6), TLISMNI/HHT with α = −0.3 (method labels ``tlismni_adams``, ``tlismni_hht``).
 
-Output in ``--out-dir``: ``sweep/`` and ``reference/`` (the runs), ``work_precision.png``
+Output in ``--out-dir`` (``--publish PATH`` also copies the diagram and JSON to PATH.png,
+PATH.json): ``sweep/`` and ``reference/`` (the runs), ``work_precision.png``
 (log–log, error on x, CPU on y, one curve per method, one panel per error quantity) and
 ``work_precision.json``; the last line of standard output is the JSON
 ``{"scene", "quantity", "reference", "runs": [{"method", "setting", "cpu_s", "error", "steps",
@@ -182,7 +183,7 @@ def speedups(runs) -> list[dict]:
     return out
 
 
-def plot(runs, quantities, path, title):
+def plot(runs, quantities, path, title, ref_est):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -192,8 +193,7 @@ def plot(runs, quantities, path, title):
                              squeeze=False)
     for ax, q in zip(axes[0], quantities):
         for label in LADDERS:
-            pts = sorted((r for r in runs if r["method"] == label and r["errors"].get(q)),
-                         key=lambda r: r["errors"][q])
+            pts = [r for r in runs if r["method"] == label and r["errors"].get(q)]  # ladder order
             if not pts:
                 continue
             line, = ax.loglog([r["errors"][q] for r in pts], [r["cpu_s"] for r in pts], "o-",
@@ -202,6 +202,10 @@ def plot(runs, quantities, path, title):
                 if r["paper"]:
                     ax.loglog(r["errors"][q], r["cpu_s"], "*", ms=14, mfc="none",
                               mec=line.get_color(), mew=1.5)
+        if ref_est.get(q):
+            ax.axvline(ref_est[q], color="0.5", ls="--", lw=0.8)
+            ax.text(ref_est[q], ax.get_ylim()[1], " reference's own error", fontsize=7,
+                    color="0.4", va="top", rotation=90)
         ax.set_xlabel(f"{q} error at t_end [m]")
         ax.set_ylabel("CPU time of the integration [s]")
         ax.grid(True, which="both", alpha=0.3)
@@ -231,6 +235,8 @@ def main(argv=None) -> int:
     p.add_argument("--pin", default="pin", help="probe of the constraint drift (default pin)")
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--out-dir", default=None, help="default results/work_precision/<scene>")
+    p.add_argument("--publish", metavar="PATH",
+                   help="also copy the diagram and the JSON to PATH.png and PATH.json")
     args = p.parse_args(argv)
 
     scene = pathlib.Path(args.scene).resolve()
@@ -286,12 +292,19 @@ def main(argv=None) -> int:
     title = (f"{data['scene']['name']} {' '.join(args.sets)}, t_end = {t_end:g} s "
              f"(CPU: processor time of the integration)")
     if runs:
-        plot(runs, quantities, out / "work_precision.png", title)
+        plot(runs, quantities, out / "work_precision.png", title, ref["error_estimate"])
     doc = {"scene": data["scene"]["name"], "scene_file": str(scene), "sets": args.sets,
            "t_end": t_end, "quantity": "tip", "quantities": quantities, "reference": ref,
            "runs": runs, "failed": failed, "speedup_vs_explicit_adams": speedups(runs),
            "diagram": str(out / "work_precision.png")}
     (out / "work_precision.json").write_text(json.dumps(doc, indent=1))
+    if args.publish:
+        import shutil
+        pub = pathlib.Path(args.publish)
+        pub.parent.mkdir(parents=True, exist_ok=True)
+        if runs:
+            shutil.copyfile(out / "work_precision.png", pub.with_suffix(".png"))
+        pub.with_suffix(".json").write_text(json.dumps(doc, indent=1))
     for r in runs:
         print(f"{r['method']:22s} {json.dumps(r['setting']):18s} cpu {r['cpu_s']:9.3f} s  "
               f"tip {r['errors']['tip']:.3e} m  steps {r['steps']}", file=sys.stderr)
