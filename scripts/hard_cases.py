@@ -7,9 +7,11 @@ Every (case, method) is one point of an ``ancf-petsc sweep`` per case (resumable
 skips complete runs) with ``output.energy = true``, and is classified
 
 * ``ok``: the run completed, no probe or energy value is NaN, the energy residual ``total`` is
-  within the case's bound (BOUNDS: a fraction of the case's energy scale, the largest of
-  max T, max |U|, max |W_ext|, max |W_c|), the constraint probes hold to 1e-8 and the case's
-  own checks pass (elastica tip against the closed form, det J > 0, rigid spin phase);
+  within the case's bound (CASES: a fraction of the case's energy scale, the largest of
+  max T, max |U|, max |W_ext|, max |W_c|; for a method with numerical damping, HHT α < 0 or
+  ρ∞ < 1, only the energy it creates, max total, is bounded: it removes energy by design),
+  the constraint probes hold to 1e-8 and the case's own checks pass (elastica tip against the
+  closed form, det J > 0, rigid spin phase, no secular growth of the residual);
 * ``refused: <reason>``: the run stopped with a clear message naming the reason (a step budget
   ``max_steps``, an inversion, an unsupported combination: exit status 1 or 2 without a
   traceback);
@@ -86,14 +88,15 @@ CASES = {
                       {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-4, "rho_infinity": 1.0},
                        "tlismni_adams_newton": {}, "explicit_adams": {"dt": 1e-6}},
                       1e-3, ("no_dissipation", "spin_phase")),
-    "tire_step": ("tire_pressurization.toml", ["loads.0.ramp=constant"], 0.1, 0.01,
+    "tire_step": ("tire_pressurization.toml",
+                  ['loads.0={type="pressure", body="tire", face="inner", p=620528.0}'], 0.1, 0.01,
                   {"ts_alpha": {"dt": 1e-4}, "ts_alpha_adaptive": {"dt": 1e-5}},
                   5e-2, ()),
     "tire_ramp": ("tire_pressurization.toml", [], 0.1, 0.01,
                   {"ts_alpha": {"dt": 1e-4}, "ts_alpha_adaptive": {"dt": 1e-5}},
                   5e-2, ()),
     "elastica_k10": ("cantilever_static.toml", _elastica_sets(), 5.0, 5.0,
-                     {"static": {"dt": 0.25}}, None, ("elastica",)),
+                     {"static": {"dt": 0.25}}, 1e-2, ("elastica",)),
     "slider_crank_dead_centre": ("slider_crank_flexible.toml", [], 1.2, 0.1,
                                  {"tlismni_adams": {}, "tlismni_adams_newton": {},
                                   "tlismni_hht_newton": {"dt": 1e-4},
@@ -128,8 +131,19 @@ def elastica_tip(k: float = 10.0) -> tuple[float, float]:
     return 1.0 - x, y
 
 
-def check(case: str, h5: str, bound, checks) -> tuple[str, dict]:
-    """("ok" or "failed: <why>", measured values) of one complete run."""
+def dissipative(keys: dict) -> bool:
+    """A method with numerical damping (HHT α < 0, generalized-α ρ∞ < 1): its energy residual
+    is negative by design, so only the energy it creates is bounded."""
+    if keys["method"] == "tlismni_hht":
+        return keys.get("alpha", -0.3) < 0.0
+    if keys["method"] == "ts_alpha":
+        return keys.get("rho_infinity", 1.0) < 1.0
+    return False
+
+
+def check(case: str, h5: str, bound, checks, damped=False) -> tuple[str, dict]:
+    """("ok" or "failed: <why>", measured values) of one complete run; ``damped``: only the
+    positive part of the energy residual is bounded (numerical dissipation is allowed)."""
     import h5py
     import numpy as np
 
@@ -146,8 +160,11 @@ def check(case: str, h5: str, bound, checks) -> tuple[str, dict]:
                     abs(e["constraint_work"]).max(), 1e-300)
         vals.update(energy_scale=float(scale), total_max=float(abs(e["total"]).max()),
                     total_end=float(e["total"][-1]), dissipated=float(e["dissipated"][-1]))
-        if bound is not None and abs(e["total"]).max() > bound * scale:
-            return (f"failed: energy residual max |total| = {abs(e['total']).max():.3g} J > "
+        vals["total_min"] = float(e["total"].min())
+        worst = e["total"].max() if damped else abs(e["total"]).max()
+        if bound is not None and worst > bound * scale:
+            what = "max total" if damped else "max |total|"
+            return (f"failed: energy residual {what} = {worst:.3g} J > "
                     f"{bound:g} x {scale:.3g} J"), vals
     for c in checks:
         if c == "pin":
@@ -215,11 +232,12 @@ def run_case(name, quick, out, jobs) -> dict:
     scene, sets, t_end, t_quick, methods, bound, checks = CASES[name]
     t_end = t_quick if quick else t_end
     labels = list(methods)
-    tables = []
+    tables, damped = [], {}
     for lb in labels:
         keys = {**M[lb], "t_end": t_end, **methods[lb]}
         if lb != "static":
             keys.setdefault("max_steps", BUDGET)
+        damped[lb] = dissipative(keys)
         tables.append("{" + ", ".join(f"{k} = {json.dumps(v) if isinstance(v, str) else repr(v)}"
                                       for k, v in keys.items()) + "}")
     d = out / name
@@ -230,7 +248,8 @@ def run_case(name, quick, out, jobs) -> dict:
         cmd += ["--set", s]
     res = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
     if res.returncode == 2:
-        return {lb: "failed: the sweep refused the case's input (exit 2)" for lb in labels}
+        return {"verdicts": {lb: "failed: the sweep refused the case's input (exit 2)"
+                             for lb in labels}, "measured": {}, "t_end": t_end, "bound": bound}
     points = json.loads((d / "summary.json").read_text())["points"]
     verdicts, measured = {}, {}
     for lb, pt in zip(labels, points):
@@ -239,7 +258,7 @@ def run_case(name, quick, out, jobs) -> dict:
               "log": str(d / "points" / f"p{pt['index']:04d}.log")}
         v = classify(pt)
         if v is None:
-            v, vals = check(name, pt["result"], bound, checks)
+            v, vals = check(name, pt["result"], bound, checks, damped[lb])
             vals["cpu_s"] = pt["summary"].get("cpu_time_s")
             vals["steps"] = pt["summary"].get("steps_accepted")
             measured[lb] = vals

@@ -195,3 +195,15 @@ def test_energy_account_on_a_static_run_and_a_missing_energy():
     model.terms = list(model.terms) + [NoEnergy()]
     with pytest.raises(ValueError, match="internal:odd"):
         EnergyAccount(model)
+
+
+def test_crank_driver_work_closes_the_balance_through_dead_centre(capsys, shared_tmp):
+    """§8.5 flexible slider crank from dead centre (0.05 s): the crank driver's work is what
+    the mechanism gains (the slider accelerates from rest), W_c = ΔT + ΔU; the reaction
+    multipliers are those of the current configuration (C_q updated at every state: with the
+    start's C_q the balance was off by 0.22 J in 0.1 s, hard_cases.py)."""
+    t, e = energies(capsys, shared_tmp, "slider_crank_flexible.toml", "integrator.t_end=0.05")
+    gain = e["kinetic"][-1] - e["kinetic"][0] + e["strain"][-1] - e["strain"][0]
+    assert e["constraint_work"][-1] > 0.05
+    assert e["constraint_work"][-1] == pytest.approx(gain, rel=1e-5)
+    assert np.abs(e["total"]).max() < 1e-6 * e["constraint_work"][-1]

@@ -46,12 +46,14 @@ class ConstraintPower:
 
     def __call__(self, t: float, q, qdot) -> float:
         calls = self.model.residual_calls
+        cs = self.core.cs
+        qn = cs.gather(q)
+        cs.update_cq(t, qn)                   # eq. 17 at this configuration, not the last one
         try:
-            _, lam = self.core.accelerations(t, q, qdot, out=self._a, lam=self._lam)
+            _, lam = self.core.accelerations(t, q, qdot, qs=qn, out=self._a, lam=self._lam)
         finally:
             self.model.residual_calls = calls
-        cs = self.core.cs
-        ct = cs.ct_values(t, cs.gather(q))
+        ct = cs.ct_values(t, qn)
         local = float(np.dot(lam.getArray(readonly=True), ct))
         return self.model.comm.tompi4py().allreduce(local)
 
