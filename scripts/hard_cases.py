@@ -88,12 +88,16 @@ CASES = {
                       {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-4, "rho_infinity": 1.0},
                        "tlismni_adams_newton": {}, "explicit_adams": {"dt": 1e-6}},
                       1e-3, ("no_dissipation", "spin_phase")),
+    # the tire's step costs ~50 ms here: a budget of 2000 steps (the full horizon needs 1000
+    # fixed steps; an adaptive run that needs more refuses within minutes)
     "tire_step": ("tire_pressurization.toml",
                   ['loads.0={type="pressure", body="tire", face="inner", p=620528.0}'], 0.1, 0.01,
-                  {"ts_alpha": {"dt": 1e-4}, "ts_alpha_adaptive": {"dt": 1e-5}},
+                  {"ts_alpha": {"dt": 1e-4, "max_steps": 2000},
+                   "ts_alpha_adaptive": {"dt": 1e-5, "max_steps": 2000}},
                   5e-2, ()),
     "tire_ramp": ("tire_pressurization.toml", [], 0.1, 0.01,
-                  {"ts_alpha": {"dt": 1e-4}, "ts_alpha_adaptive": {"dt": 1e-5}},
+                  {"ts_alpha": {"dt": 1e-4, "max_steps": 2000},
+                   "ts_alpha_adaptive": {"dt": 1e-5, "max_steps": 2000}},
                   5e-2, ()),
     "elastica_k10": ("cantilever_static.toml", _elastica_sets(), 5.0, 5.0,
                      {"static": {"dt": 0.25}}, 1e-2, ("elastica",)),
