@@ -41,7 +41,8 @@ from dataclasses import dataclass
 
 __all__ = ["split_values", "grid", "Point", "run_sweep", "add_parser"]
 
-SUMMARY_KEYS = ("method", "ranks", "wall_time_s", "cpu_time_s", "steps_accepted", "steps_rejected",
+SUMMARY_KEYS = ("method", "ranks", "wall_time_s", "cpu_time_s", "steps_accepted",
+                "steps_rejected",
                 "force_evaluations", "jacobian_evaluations", "newton_iterations",
                 "outer_iterations", "factorizations", "t_final", "step_size_min",
                 "step_size_max", "complete", "reason", "output")

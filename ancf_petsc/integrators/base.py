@@ -35,6 +35,7 @@ class RunStats:
     method: str
     ranks: int
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0            # process CPU time of the integration (max over ranks)
     steps_accepted: int = 0
     steps_rejected: int = 0
     force_evaluations: int = 0
@@ -54,9 +55,6 @@ class RunStats:
     initial_residuals: list = field(default_factory=list)
     """[‖C‖∞, ‖C_q q̇ + C_t‖∞, ‖C_q q̈ − Q_c‖∞] of the consistent state at t = 0 (constrained
     scenes)."""
-    cpu_time_s: float = 0.0
-    """Processor time of the integration (the process's, largest over the ranks): unlike
-    ``wall_time_s`` it does not count the time other processes held the cores."""
 
     def summary(self) -> dict:
         return asdict(self)
@@ -94,7 +92,7 @@ class Integrator(ABC):
         self.parameters = self.settings.as_dict()
 
     def run(self, observer=None) -> RunStats:
-        """Integrate; the wall time excludes the one-time JIT compilation (model.warm_up)."""
+        """Integrate; the wall and CPU times exclude the one-time JIT compilation (model.warm_up)."""
         self.model.warm_up()
         t0, c0 = time.perf_counter(), time.process_time()
         stats = RunStats(method=self.method, ranks=self.comm.getSize())
@@ -116,9 +114,7 @@ class Integrator(ABC):
     def consistent_start(self, core, q0, v0, stats):
         """The consistent state at t = 0 from the TLISMNI core, with the initial velocities
         made consistent as the settings ask (``initial_velocity``); records its residuals."""
-        st = (core.projected_state(0.0, q0, v0)
-              if self.settings.initial_velocity == "projection"
-              else core.consistent_state(0.0, q0, v0))
+        st = core.start_state(0.0, q0, v0, self.settings.initial_velocity)
         if core.m:
             stats.initial_residuals = [float(r) for r in core.residuals(0.0, st.q, st.qdot,
                                                                          st.qddot)]
