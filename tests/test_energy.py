@@ -106,17 +106,18 @@ def test_numerical_dissipation_is_negative_and_falls_with_dt(capsys, shared_tmp)
 
 def test_prescribed_base_motion_work_closes_the_balance(capsys, shared_tmp):
     """§8.2 moving base (undamped, isochoric neo-Hookean, k = 2e7 so that dt resolves the
-    motion): the reaction of the driven coordinate does W_c = 0.086 J in 0.1 s; with it the
-    residual is 2e-6 J at dt = 1e-4 and falls as dt² (measured 2.1e-6, 5.3e-7 J)."""
+    motion; the pendulum starts moving with the base, initial_velocity = "rigid"): the reaction
+    of the driven coordinate does W_c = 0.0326 J in 0.1 s; with it the residual is 2.0e-6 J
+    at dt = 1e-4 and falls as dt² (measured 2.0e-6, 4.9e-7 J)."""
     res = {}
     for dt in (1e-4, 5e-5):
         t, e = energies(capsys, shared_tmp, "pendulum_moving_base_undamped.toml",
                         "integrator.t_end=0.1", f"integrator.dt={dt}",
                         "materials.neo_hookean.form=isochoric", "materials.neo_hookean.k=2e7")
-        assert e["constraint_work"][-1] == pytest.approx(0.0861, rel=0.01)
-        assert e["external_work"][-1] != 0.0                   # gravity
+        assert e["constraint_work"][-1] == pytest.approx(0.03257, rel=0.01)
+        assert e["external_work"][-1] == pytest.approx(1.2651, rel=1e-3)   # gravity
         res[dt] = abs(e["total"][-1])
-    assert res[1e-4] < 5e-5 * e["constraint_work"][-1]
+    assert res[1e-4] < 1e-4 * e["constraint_work"][-1]
     assert res[5e-5] < 0.35 * res[1e-4]
 
 
