@@ -123,6 +123,7 @@ class TLISMNICore:
                                     ("schur" if self.m <= schur_max else "augmented"))
         self.repartitions = self.newton_iterations = self.calls = 0
         self.schur_fallbacks = 0
+        self.factorizations_offset = 0     # those of the run before a restart (checkpointing)
         self.cond = np.nan
         self._prefix = prefix
         self._mass = None
@@ -149,7 +150,8 @@ class TLISMNICore:
 
     @property
     def factorizations(self) -> int:
-        n = self.algebra.factorizations + (self._mass.factorizations if self._mass else 0)
+        n = self.factorizations_offset + self.algebra.factorizations + (
+            self._mass.factorizations if self._mass else 0)
         if self._acc_algebra is not self.algebra:
             n += self._acc_algebra.factorizations
         return n
@@ -167,6 +169,18 @@ class TLISMNICore:
             self._pool.append((st.q, st.qdot, st.qddot, st.lam))
 
     # ------------------------------------------------------------------ partitioning
+    def restore_partition(self, dependent):
+        """Adopt the dependent set ``dependent`` (free-equation indices) without a QR: the
+        partition a checkpoint recorded."""
+        self._set_partition(dependent)
+
+    def state_from(self, t, q, qdot, qddot, lam) -> "ConsistentState":
+        """A state in pool Vecs from owned arrays (a checkpoint's; :meth:`release` it)."""
+        vecs = self._vecs()
+        for vec, a in zip(vecs, (q, qdot, qddot, lam)):
+            vec.setArray(a)
+        return ConsistentState(t, *vecs, 0, 0, 0.0, self.cond)
+
     def _set_partition(self, dep):
         dep = np.sort(np.asarray(dep, dtype=np.int64))
         mask = np.zeros(self.n, dtype=bool)

@@ -8,12 +8,16 @@ must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same
 With an ``energy`` account (:class:`ancf_petsc.energy.EnergyAccount`, ``[output] energy``) it
 is evaluated at every call (its work integrals need every accepted step) and recorded with
 the probes as ``/energy/<quantity>`` (unit J).
+        self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
 """
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
+from .interrupt import RunInterrupted
 from .results import probe_attributes
 
 
@@ -39,6 +43,7 @@ class ProbeRecorder:
         self._memory = ([], [], []) if stream is None and memory else None
         self.energy = energy
         self._e_last = {}              # the energies of the state not yet recorded
+        self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
         if stream is not None:
             stream.add_series("time")
             for p in self.probes:
@@ -66,8 +71,35 @@ class ProbeRecorder:
             self._last, self._e_last = t, energies
         if self.progress is not None:
             self.progress(t)
+        if self.checkpoints is not None:
+            self._checkpoint(self.checkpoints.after_step, t)    # collective
         if self.stop is not None:
-            self.stop.check()                   # collective; may raise RunInterrupted
+            try:
+                self.stop.check()               # collective; may raise RunInterrupted
+            except RunInterrupted as exc:       # a signal: the state to continue from
+                if self.checkpoints is not None and exc.signum is not None:
+                    problem = self.checkpoints.write(t)
+                    if problem:
+                        print(f"ancf-petsc: {problem}", file=sys.stderr)
+                raise
+
+    def _checkpoint(self, write, t):
+        problem = write(t)
+        if problem and self.stop is not None:
+            self.stop.fail(problem)
+
+    def checkpoint_state(self) -> dict:
+        """What a restarted run needs to record the same rows (the rows are the stream's)."""
+        last = self._last
+        return {"calls": self.calls, "t_first": self.t_first, "t_last": self.t_last,
+                "recorded": self.recorded, "last_t": None if last is None else last[0],
+                "last_values": None if last is None else np.asarray(last[1])}
+
+    def restore_state(self, state: dict):
+        self.calls, self.recorded = int(state["calls"]), int(state["recorded"])
+        self.t_first, self.t_last = state["t_first"], state["t_last"]
+        self._last = (None if state["last_t"] is None
+                      else (state["last_t"], np.asarray(state["last_values"])))
 
     def _record(self, t, vals, energies=None):
         self.recorded += 1
