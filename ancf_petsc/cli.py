@@ -4,6 +4,8 @@
                               [PETSc options]
     mpirun -n N ancf-petsc run SCENE.toml ...
     ancf-petsc modes SCENE.toml [--modes N] [--at reference|static] [--out FILE.h5] [--set ...]
+    ancf-petsc sweep SCENE.toml --vary KEY=V1,V2 [--vary ...] [--jobs N] [--ranks R]
+                     [--index I] --out DIR      (a grid of runs, :mod:`.sweep`)
 
 Arguments that start with a single dash and are not ours (``-log_view``,
 ``-ancf_snes_monitor``, ...) go to PETSc's options database; the integrators use the options
@@ -49,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     m.add_argument("--no-table", dest="quiet_table", action="store_true",
                    help="print only the JSON summary")
+    from .sweep import add_parser
+    add_parser(sub)
     return p
 
 
@@ -125,6 +129,9 @@ def run(args, petsc_args) -> int:
             b["element"] == "rigid" for b in scene.data["bodies"].values()):
         return _fail("scene error at 'output.fields': the scene has no ANCF body (fields are "
                      "the nodal positions and element measures of ANCF meshes)", 2)
+    if args.restart and scene.data["output"]["energy"]:
+        return _fail("--restart with output.energy = true: the energy account's work integrals "
+                     "are not in the checkpoint yet (run without energy, or from t = 0)", 2)
     restart = _read_restart(args.restart, scene) if args.restart else None
     if isinstance(restart, int):
         return restart
@@ -203,8 +210,12 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
         if fields:
             from .io.fields import FieldRecorder
             fields = FieldRecorder(model, fields["every"], stream, stop)
+        energy = None
+        if output["energy"]:
+            from .energy import EnergyAccount
+            energy = EnergyAccount(model)
         rec = ProbeRecorder(model, output["every"], progress, stream, stop, memory=False,
-                            fields=fields or None)
+                            fields=fields or None, energy=energy)
         t_start = 0.0
         if restart is not None:
             state, series, attrs = restart
@@ -356,6 +367,9 @@ def _main(argv=None) -> int:
     petsc_args = rest   # single-dash options (and their values) for PETSc
     if args.command == "run":
         return run(args, petsc_args)
+    if args.command == "sweep":              # a parent of runs: no PETSc, no MPI here
+        from .sweep import run_sweep
+        return run_sweep(args, petsc_args)
     return modes(args, petsc_args)
 
 

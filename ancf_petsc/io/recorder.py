@@ -4,9 +4,11 @@ Every integrator calls ``observer(t, x, v)`` on every rank at t = 0 and after ev
 step. :class:`ProbeRecorder` evaluates the probes there (collective: every rank), keeps every
 ``every``-th row and the last one, hands the rows to the :class:`~.stream.ResultStream` on
 rank 0, draws the progress bar and asks :class:`~.interrupt.StopRequests` whether all ranks
-must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step). With
-the run's :class:`~.checkpoint.Checkpoints` attached (``checkpoints``) it writes the periodic
-checkpoints and, when a signal stops the run, one more at the step where it stops.
+must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step).
+With an ``energy`` account (:class:`ancf_petsc.energy.EnergyAccount`, ``[output] energy``) it
+is evaluated at every call (its work integrals need every accepted step) and recorded with
+the probes as ``/energy/<quantity>`` (unit J).
+        self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
 """
 
 from __future__ import annotations
@@ -25,11 +27,12 @@ class ProbeRecorder:
     ``stream`` is the run's :class:`~.stream.ResultStream` on rank 0; without one the rows
     are kept in memory (:meth:`arrays`) unless ``memory`` is False (the other ranks of a
     run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks);
-    ``fields`` an optional :class:`~.fields.FieldRecorder` called with every observed state.
+    ``fields`` an optional :class:`~.fields.FieldRecorder` called with every observed state;
+    ``energy`` an energy account called as ``energy(t, x, v)`` (None: no energies).
     """
 
     def __init__(self, model, every: int = 1, progress=None, stream=None, stop=None,
-                 memory: bool = True, fields=None):
+                 memory: bool = True, fields=None, energy=None):
         self.model, self.every, self.progress = model, max(1, int(every)), progress
         self.fields = fields
         self.stream, self.stop = stream, stop
@@ -40,12 +43,18 @@ class ProbeRecorder:
         self._last = None              # t of an observed state not yet recorded
         self._x_last = None            # its coordinates (probes are evaluated on kept rows only)
         self._last_values = None       # or its probe values, restored from a checkpoint
-        self._memory = ([], []) if stream is None and memory else None
+        self._memory = ([], [], []) if stream is None and memory else None
+        self.energy = energy
+        self._e_last = {}              # the energies of the state not yet recorded
         self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
         if stream is not None:
             stream.add_series("time")
             for p in self.probes:
                 stream.add_series(f"probes/{p.name}", len(p.columns), probe_attributes(p))
+            if energy is not None:
+                from ..energy import QUANTITIES
+                for name, doc in QUANTITIES.items():
+                    stream.add_series(f"energy/{name}", None, {"unit": "J", "description": doc})
 
     def __call__(self, t, x, v=None):
         keep = self.calls % self.every == 0
@@ -53,14 +62,16 @@ class ProbeRecorder:
         if self.t_first is None:
             self.t_first = t
         self.t_last = t
+        # energies at every call (collective: the work integrals need every accepted step)
+        energies = self.energy(t, x, v) if self.energy is not None else {}
         if keep:                                # probes only on the rows kept
-            self._record(t, self.model.probe_values(x))   # collective: every rank
+            self._record(t, self.model.probe_values(x), energies)   # collective: every rank
             self._last = None
         else:                                   # the last state, for finish()
             if self._x_last is None:
                 self._x_last = x.duplicate()
             x.copy(self._x_last)
-            self._last, self._last_values = t, None
+            self._last, self._last_values, self._e_last = t, None, energies
         if self.fields is not None:
             self.fields(t, x, v)                # collective
         if self.progress is not None:
@@ -101,15 +112,18 @@ class ProbeRecorder:
             return self._last_values
         return self.model.probe_values(self._x_last)
 
-    def _record(self, t, vals):
+    def _record(self, t, vals, energies=None):
         self.recorded += 1
+        energies = energies or {}
         if self._memory is not None:
             self._memory[0].append(t)
             self._memory[1].append(vals)
+            self._memory[2].append(energies)
             return
         if self.stream is None or (self.stop is not None and self.stop.failure):
             return
         row = {"time": t}
+        row.update({f"energy/{k}": e for k, e in energies.items()})
         for k, p in enumerate(self.probes):
             row[f"probes/{p.name}"] = vals[k, : len(p.columns)]
         try:
@@ -122,7 +136,7 @@ class ProbeRecorder:
     def finish(self):
         """Record the last observed state if it was not (``every`` > 1). Collective."""
         if self._last is not None:
-            self._record(self._last, self._last_probes())
+            self._record(self._last, self._last_probes(), self._e_last)
             self._last = self._last_values = None
         if self._x_last is not None:
             self._x_last.destroy()
@@ -141,3 +155,8 @@ class ProbeRecorder:
         width = max((len(p.columns) for p in self.probes), default=0)
         v = np.asarray(self._memory[1], dtype=float).reshape(len(t), len(self.probes), width)
         return t, {p.name: v[:, k, : len(p.columns)] for k, p in enumerate(self.probes)}
+
+    def energies(self) -> dict:
+        """In-memory recording with an energy account: {quantity: (nt,)} (J)."""
+        rows = self._memory[2]
+        return {k: np.array([r[k] for r in rows]) for k in (rows[0] if rows else {})}

@@ -14,7 +14,7 @@ up from here. Node references (counts, node sets, coordinate names) live in
 from __future__ import annotations
 
 from ..checks import POSITIVE, at_least
-from ..kinds import FIELDS, FLOAT, IDENT, INT, STRING
+from ..kinds import BOOL, FIELDS, FLOAT, IDENT, INT, STRING
 from ..spec import OPTIONAL, Computed, Field, Section, Table
 from .bodies import BODY, POINT_MASS
 from .constraints import CONSTRAINT, JOINT_TYPES
@@ -36,6 +36,9 @@ OUTPUT = Table(fields=(
                            "results/<scene.name>.h5")),
     Field("every", INT, "Record probes every N accepted steps.", default=1,
           check=at_least(1)),
+    Field("energy", BOOL, "Record the energy balance /energy/{kinetic, strain, dissipated, "
+          "external_work, constraint_work, total} (J) at the recorded times; evaluated at "
+          "every accepted step (README 'Energy accounting').", default=False),
     Field("checkpoint_every", FLOAT, "Write a checkpoint (the whole integrator state, to "
           "restart with `ancf-petsc run --restart`) at the first accepted step at or after "
           "every multiple of this simulated time; a run stopped by SIGINT/SIGTERM writes one "
