@@ -342,8 +342,10 @@ def _agreement(a, b, probe="midpoint", column=0):
 
 
 def _late_ptp(path, t0, probe="midpoint", column=0):
+    """Peak-to-peak of a probe column over t >= t0 (None if the run ends before t0)."""
     t, y = plots.probe(path, probe, column)
-    return float(np.ptp(y[t >= t0]))
+    late = y[t >= t0]
+    return float(np.ptp(late)) if late.size else None
 
 
 def oscillation(path, period, t0=0.0, probe="midpoint", column=0):
@@ -444,7 +446,10 @@ def slider_crank(ctx):
         if r["error"] is None:
             claims[k] = {"cpu_time_s": r["cpu_time_s"], "steps": r["steps_accepted"],
                          "repartitions": r.get("repartitions"),
-                         "late_ptp_transverse": _late_ptp(r["output"], T / 2),
+                         # second half of the run's own span (the damped TLISMNI/Adams
+                         # run is shorter: SPANS["8.5_damped"])
+                         "late_ptp_transverse": _late_ptp(r["output"],
+                                                          (r.get("t_final") or T) / 2),
                          "bending_rms_after_0.25s": oscillation(r["output"], 0.25, 0.25),
                          "t_final": r.get("t_final"),
                          "slider_error_m": _slider_error(r["output"])}

@@ -44,11 +44,15 @@ def integrator(method: str, t_end: float, dt: float, **keys) -> str:
 class Runner:
     """Executes and records the runs of one reproduction in ``out_dir``."""
 
-    def __init__(self, out_dir: pathlib.Path, timeout: float | None = None, log=print):
+    def __init__(self, out_dir: pathlib.Path, timeout: float | None = None, log=print,
+                 keep: bool = False):
         self.out = pathlib.Path(out_dir)
         (self.out / "runs").mkdir(parents=True, exist_ok=True)
         self.timeout, self.log = timeout, log
-        self.rows: list[dict] = []
+        self.rows: list[dict] = []      # this invocation's runs
+        self.kept: list[dict] = []      # with keep: earlier runs into the same directory
+        if keep and (self.out / "runs.json").exists():
+            self.kept = json.loads((self.out / "runs.json").read_text())
 
     def run(self, rid: str, scene: str, sets=(), petsc=()) -> dict:
         """``ancf-petsc run examples/<scene>.toml --out runs/<rid>.h5 --set ...``; returns
@@ -97,5 +101,6 @@ class Runner:
         if row["error"]:
             self.log(f"  {rid}: FAILED: {row['error']}")
         self.rows.append(row)
-        (self.out / "runs.json").write_text(json.dumps(self.rows, indent=1))
+        self.kept = [r for r in self.kept if r["id"] != rid]
+        (self.out / "runs.json").write_text(json.dumps(self.kept + self.rows, indent=1))
         return row
