@@ -2,6 +2,7 @@
 """Reproduce the paper's examples (Grossi & Shabana 2019, §5.2, §8.1-8.5): figures and CPU tables.
 
     python scripts/reproduce_paper.py [--quick] [--out-dir results/paper] [--only 8.2 8.3 ...]
+                                      [--span 8.2_fig=0.1 ...]
 
 Runs the shipped scenes (examples/) through ``ancf-petsc run`` / ``modes`` and the benchmark
 scripts, and writes into the output directory: the figures (``fig*.png``, the paper's axes and
@@ -9,7 +10,9 @@ units, method and damping in the legend, a caption under the axes), the CPU tabl
 and ``.json``, ``fig22_*.md``, ``fig27_*.md``), the tire mesh convergence, every run's result file
 and summary (``runs/``, ``runs.json``), ``claims.json`` (the numbers docs/paper_results.md
 quotes) and ``index.md``. ``--quick`` shortens every simulated time span (a smoke run under
-15 minutes; scripts/paper/experiments.py SPANS). The last line of standard output is a JSON
+15 minutes; scripts/paper/experiments.py SPANS); ``--span KEY=SECONDS`` sets one span (kept in
+claims.json with each section's spans). With ``--only`` the sections are added to an earlier
+reproduction in the same directory. The last line of standard output is a JSON
 object: figures, tables, failed runs, duration.
 """
 
@@ -38,10 +41,24 @@ def main(argv=None) -> int:
     p.add_argument("--only", nargs="+", choices=list(experiments.SECTIONS), default=None,
                    help="sections to run (default: all)")
     p.add_argument("--timeout", type=float, default=None, help="seconds per run")
+    p.add_argument("--span", nargs="+", default=[], metavar="KEY=SECONDS",
+                   help="override a simulated time span (keys: "
+                   + ", ".join(experiments.SPANS) + ")")
     a = p.parse_args(argv)
+    spans = {}
+    for item in a.span:
+        key, _, value = item.partition("=")
+        if key not in experiments.SPANS:
+            p.error(f"--span {item}: unknown key {key!r} (one of {', '.join(experiments.SPANS)})")
+        try:
+            spans[key] = float(value)
+        except ValueError:
+            p.error(f"--span {item}: {value!r} is not a number of seconds")
+        if not spans[key] > 0:
+            p.error(f"--span {item}: must be > 0")
     a.out_dir.mkdir(parents=True, exist_ok=True)
     runner = Runner(a.out_dir, a.timeout, log, keep=bool(a.only))
-    ctx = experiments.Context(runner, a.quick, a.out_dir, log)
+    ctx = experiments.Context(runner, a.quick, a.out_dir, log, spans=spans)
     t0 = time.perf_counter()
     results = earlier_sections(a.out_dir, a.quick) if a.only else {}
     for key in a.only or experiments.SECTIONS:
@@ -49,6 +66,8 @@ def main(argv=None) -> int:
         ts = time.perf_counter()
         results[key] = experiments.SECTIONS[key](ctx)
         results[key]["duration_s"] = time.perf_counter() - ts
+        results[key]["spans"] = {k: ctx.span(k) for k in experiments.SPANS
+                                 if k == key or k.startswith(key + "_")}
         log(f"§{key}: {results[key]['duration_s']:.0f} s")
         (a.out_dir / "claims.json").write_text(json.dumps(
             {"quick": a.quick, "sections": results}, indent=1, default=str))

@@ -2,7 +2,7 @@
 # Reproduce every figure and CPU table of the paper's examples (Grossi & Shabana 2019,
 # §5.2, §8.1-8.5) into results/paper/ (index.md lists them; docs/paper_results.md is the
 # ledger of every claim). Usage:
-#   bash scripts/reproduce_paper.sh [--quick] [--out-dir DIR] [--only 8.2 8.3 ...]
+#   bash scripts/reproduce_paper.sh [--quick] [--out-dir DIR] [--only 8.2 8.3 ...] [--span KEY=S ...]
 # --quick: short time spans (docs/paper_results.md gives the measured durations of both).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

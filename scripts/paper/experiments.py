@@ -48,9 +48,10 @@ class Context:
     out: pathlib.Path
     log: object = print
     omega: dict = field(default_factory=dict)   # cached omega_max per (scene, sets)
+    spans: dict = field(default_factory=dict)   # --span overrides {key: seconds}
 
     def span(self, key):
-        return SPANS[key][1 if self.quick else 0]
+        return self.spans.get(key, SPANS[key][1 if self.quick else 0])
 
     def omega_max(self, scene, sets=()):
         key = (scene, tuple(sets))
@@ -146,6 +147,14 @@ def rod(ctx):
         tc = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])
         claims["frequency_hz"] = 1.0 / float(np.diff(tc).mean())
         claims["analytic_frequency_hz"] = math.sqrt(k / m) / (2 * math.pi)
+        # envelope: the decay rate of the positive peaks, fitted as exp(−s t); the
+        # mass–spring–damper's s = c / 2m
+        pk = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] > 0)) + 1
+        if len(pk) >= 2:
+            claims["envelope_decay_per_s"] = float(-np.polyfit(t[pk], np.log(x[pk]), 1)[0])
+            claims["peaks"] = int(len(pk))
+        claims["analytic_decay_per_s"] = {"c = 0.5 (paper)": 0.5 / (2 * m),
+                                          "c = 0.454 (Navier–Stokes)": 0.454 / (2 * m)}
         figs.append(plots.time_plot(
             ctx.out / "fig06_rod.png",
             [{"file": r["output"], "probe": "mass", "column": "x", "offset": -0.1,
