@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import plots
+from .cpu_over_young import cpu_over_young
 from .runner import ROOT, Runner, integrator
 
 # (full, quick) simulated time of each group of runs [s]
@@ -33,6 +34,8 @@ TOL = 1e-6                  # TLISMNI/Adams and explicit Adams error tolerance (
 HHT_C = 0.5                 # TLISMNI/HHT: dt = HHT_C / omega_max (outer-loop convergence)
 TS_FILTER = {"rho_infinity": 0.54, "steps_per_period": 20}   # TS alpha as a filter (HHT α = −0.3)
 TS_TOL = 1e-5               # adaptive TS alpha (issue 10): local error on the node positions [m]
+TS_TOL_FINE = 1e-6          # §8.2 over the figure span: tight enough that the error estimate
+                            # sees the undamped cross-section vibration (docs/paper_results.md)
 
 METHODS = ("ts_alpha", "tlismni_adams", "explicit_adams", "tlismni_hht")
 CPU_METHODS = METHODS + ("ts_alpha_adaptive",)
@@ -257,7 +260,37 @@ def pendulum_moving_base(ctx):
         {"undamped": ("pendulum_moving_base_undamped", ()),
          "damped": ("pendulum_moving_base", ())}, tcpu, 1e-5)
     claims["cpu_ratio_damped_undamped"] = _ratios(rows)
+    claims["adaptive_fine"] = _adaptive_pair(
+        ctx, "p82_adaptive", T, table,
+        {"undamped": "pendulum_moving_base_undamped", "damped": "pendulum_moving_base"})
     return {"figures": figs, "tables": [table], "claims": claims}
+
+
+def _adaptive_pair(ctx, prefix, T, table, scenes, tol=TS_TOL_FINE):
+    """Adaptive TS alpha at ``tol`` over the figure span T, undamped and damped: where the
+    error control follows the high-frequency vibration that damping removes. Appends a line
+    to the CPU table ``table``; returns {variant: {cpu_time_s, steps_accepted, ...}, ratio}."""
+    out = {}
+    integ = integrator("ts_alpha", T, None, rho_infinity=1.0, tol=tol)
+    for v, scene in scenes.items():
+        r = ctx.runner.run(f"{prefix}_{v}", scene, [f"integrator={integ}"])
+        out[v] = {k: r.get(k) for k in ("cpu_time_s", "steps_accepted", "steps_rejected",
+                                        "error")}
+    u, d = out["undamped"], out["damped"]
+    if not (u["error"] or d["error"]):
+        out["ratio"] = d["cpu_time_s"] / u["cpu_time_s"]
+
+    def cell(r):
+        return (f"failed: {r['error']} | -" if r["error"] else
+                f"{r['cpu_time_s']:.3g} | {r['steps_accepted']}")
+
+    ratio = f"{out['ratio']:.2f}" if "ratio" in out else "-"
+    with open(table, "a") as f:
+        f.write(f"\nOver the figure span {T:g} s, adaptive TS alpha at tol = {tol:g} m:\n\n"
+                "| method | settings | CPU undamped [s] | steps undamped | CPU damped [s] | "
+                "steps damped | ratio |\n|---|---|---|---|---|---|---|\n"
+                f"| TS alpha (adaptive) | tol = {tol:g} m | {cell(u)} | {cell(d)} | {ratio} |\n")
+    return out
 
 
 # --------------------------------------------------------------------------- §8.3
@@ -469,51 +502,6 @@ def _slider_error(path):
     t, x = plots.probe(path, "slider", "x")
     a, L, th = 0.15, 1.0, np.pi * t
     return float(np.abs(x - (a * np.cos(th) + np.sqrt(L * L - (a * np.sin(th))**2))).max())
-
-
-# --------------------------------------------------------------------------- Figs. 22, 27
-def cpu_over_young(ctx, fig, scene, title, t_key, quick_young=("2e6", "2e8")):
-    """Figs. 22 and 27: scripts/bench_pendulum.py (CPU of each method over E), plotted."""
-    out = ctx.out / f"bench_{scene}"
-    cmd = [sys.executable, str(ROOT / "scripts" / "bench_pendulum.py"), "--scene",
-           str(ROOT / "examples" / f"{scene}.toml"), "--t-end", repr(ctx.span(t_key)),
-           "--out-dir", str(out)]
-    if ctx.quick:
-        cmd += ["--young", *quick_young]
-    ctx.log("  " + " ".join(cmd[1:]))
-    res = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    try:
-        data = json.loads((out / "bench_pendulum.json").read_text())
-    except (OSError, ValueError):
-        return {"figures": [], "tables": [], "claims": {"error": res.stderr[-500:]}}
-    series = {}
-    for r in sorted(data["runs"], key=lambda r: r["young"]):
-        x, y = series.setdefault(plots.METHOD_NAMES[r["method"]], ([], []))
-        if r["error"] is None:
-            x.append(r["young"])
-            y.append(r["cpu_time_s"])
-    png = plots.loglog_plot(ctx.out / fig, series, "Young's modulus E [Pa]",
-                            f"CPU time [s] for {data['t_end']:g} s of simulation", title,
-                            "Process CPU time of the integration, this 2-core VM (shared). "
-                            "Step rules: scripts/bench_pendulum.py. Failed runs: "
-                            + (", ".join(f"{r['method']} at {r['young']:g}" for r in data["runs"]
-                                         if r["error"]) or "none") + ".")
-    md = ctx.out / f"{pathlib.Path(fig).stem}.md"
-    methods = list(series)
-    lines = [f"### {title}", "", f"`{' '.join(['python'] + cmd[1:])}`", "",
-             "| E [Pa] | " + " | ".join(f"{m} [s]" for m in methods) + " | explicit / TLISMNI-Adams |",
-             "|---" * (len(methods) + 2) + "|"]
-    by_e = {}
-    for r in data["runs"]:
-        by_e.setdefault(r["young"], {})[plots.METHOD_NAMES[r["method"]]] = (
-            None if r["error"] else r["cpu_time_s"])
-    for e, cells in sorted(by_e.items()):
-        ex, ad = cells.get("explicit Adams"), cells.get("TLISMNI/Adams")
-        lines.append(f"| {e:g} | " + " | ".join("failed" if cells.get(m) is None else
-                                                  f"{cells[m]:.3g}" for m in methods)
-                     + f" | {'-' if not (ex and ad) else f'{ex / ad:.2f}'} |")
-    md.write_text("\n".join(lines) + "\n")
-    return {"figures": [png], "tables": [str(md)], "claims": {"cpu": by_e}}
 
 
 SECTIONS = {
