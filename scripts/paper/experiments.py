@@ -390,13 +390,18 @@ def _late_ptp(path, t0, probe="midpoint", column=0):
     return float(np.ptp(late)) if late.size else None
 
 
-def oscillation(path, period, t0=0.0, probe="midpoint", column=0):
+def oscillation(path, period, t0=0.0, probe="midpoint", column=0, dt=None):
     """RMS of a probe column about its moving average over one ``period`` (the amplitude of
     the vibration at that period and faster, without the slow motion), over t ≥ t0 + period/2
-    to the end − period/2; on a uniform resampling of the record."""
+    to the end − period/2; on a uniform resampling of the record (at its smallest step, or at
+    ``dt``: a long record of tiny steps would give an array of billions)."""
     t, y = plots.probe(path, probe, column)
-    n = max(int(round(period / np.diff(t).min())), 2) if len(t) > 2 else 2
-    tu = np.linspace(t[0], t[-1], max(len(t), int((t[-1] - t[0]) / period * n) + 1))
+    if dt is not None:
+        n = max(int(round(period / dt)), 2)
+    else:
+        n = max(int(round(period / np.diff(t).min())), 2) if len(t) > 2 else 2
+    tu = np.linspace(t[0], t[-1], max(len(t) if dt is None else 2,
+                                      int((t[-1] - t[0]) / period * n) + 1))
     yu = np.interp(tu, t, y)
     w = max(int(round(period / (tu[1] - tu[0]))), 1)
     if w >= len(tu) or len(t) < 4:
@@ -492,10 +497,19 @@ def slider_crank(ctx):
                          # run is shorter: SPANS["8.5_damped"])
                          "late_ptp_transverse": _late_ptp(r["output"],
                                                           (r.get("t_final") or T) / 2),
-                         "bending_rms_after_0.25s": oscillation(r["output"], 0.25, 0.25),
+                         # the 4 Hz bending vibration about its 0.25 s moving average,
+                         # after the first 0.25 s when the run is long enough for it
+                         "bending_rms": oscillation(r["output"], 0.25, _settle(r, T), dt=1e-4),
+                         "axial_rms": oscillation(r["output"], 0.25, _settle(r, T),
+                                                  column=1, dt=1e-4),
                          "t_final": r.get("t_final"),
                          "slider_error_m": _slider_error(r["output"])}
     return {"figures": figs, "tables": [], "claims": claims}
+
+
+def _settle(row, T, period=0.25):
+    """Start of the §8.5 vibration measure: one period, or 0 on a span under four periods."""
+    return period if (row.get("t_final") or T) >= 4 * period else 0.0
 
 
 def _slider_error(path):

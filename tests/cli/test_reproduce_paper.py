@@ -34,6 +34,8 @@ def test_oscillation_measures_the_vibration_about_the_slow_motion(tmp_path):
     y = 0.5 * t**2 + a * np.sin(2 * math.pi * f * t)      # slow drift + a vibration
     rms = experiments.oscillation(record(tmp_path / "r.h5", t, y), 1 / f, 0.5)
     assert rms == pytest.approx(a / math.sqrt(2), rel=2e-2)
+    coarse = experiments.oscillation(record(tmp_path / "r.h5", t, y), 1 / f, 0.5, dt=1e-4)
+    assert coarse == pytest.approx(a / math.sqrt(2), rel=2e-2)      # resampled at dt
     # without the vibration: at most the half-sample shift of an even window (slope × dt)
     dt = t[1] - t[0]
     assert experiments.oscillation(record(tmp_path / "s.h5", t, 0.5 * t**2), 1 / f) < dt
