@@ -27,9 +27,9 @@ No dense n × n or n × m matrix is formed.
 from __future__ import annotations
 
 import numpy as np
-from mpi4py import MPI
 from petsc4py import PETSc
 
+from .collectives import Collectives
 from .partitioning import condition_1norm
 from .replicated_algebra import SingularBlock
 from .solvers import DirectSolver
@@ -48,6 +48,7 @@ class AugmentedAlgebra:
     def __init__(self, cs, model, prefix: str):
         self.cs, self.model = cs, model
         comm = cs.comm
+        self._coll = Collectives(comm)
         N = cs.n + cs.m
         nloc = cs.n_owned + cs.m_owned
         self.n_owned = cs.n_owned
@@ -94,9 +95,7 @@ class AugmentedAlgebra:
 
     def _kept(self, key, cached_key) -> bool:
         """A cache hit decided by all ranks together (see ReplicatedAlgebra._kept)."""
-        hit = key == cached_key
-        comm = self.cs.comm
-        return hit if comm.getSize() == 1 else bool(comm.tompi4py().allreduce(hit, op=MPI.LAND))
+        return self._coll.all(key == cached_key)
 
     def _assemble_k18(self):
         key = (self._partition_id, self.cs.cq_version)

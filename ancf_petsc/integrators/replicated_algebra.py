@@ -26,6 +26,8 @@ import scipy.linalg
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .collectives import Collectives
+
 _getrf, _getrs, _gecon = (scipy.linalg.lapack.dgetrf, scipy.linalg.lapack.dgetrs,
                           scipy.linalg.lapack.dgecon)
 
@@ -45,6 +47,7 @@ class ReplicatedAlgebra:
     def __init__(self, cs, mass):
         self.cs, self._mass = cs, mass
         self.comm = cs.comm.tompi4py()
+        self._coll = Collectives(self.comm)
         self.m, self.n = cs.m, cs.n
         self.lo, self.hi = cs.rstart, cs.rend
         self.n_owned = self.hi - self.lo
@@ -58,9 +61,8 @@ class ReplicatedAlgebra:
     def _kept(self, key, cached_key) -> bool:
         """True on every rank if every rank has ``key`` cached: a cache hit decided by all
         ranks together, so that the collectives behind a miss stay matched even if a rank's
-        C_q version drifted (the decision costs one Allreduce on more than one rank)."""
-        hit = key == cached_key
-        return hit if self.comm.size == 1 else bool(self.comm.allreduce(hit, op=MPI.LAND))
+        C_q version drifted."""
+        return self._coll.all(key == cached_key)
 
     # ------------------------------------------------------------------ gathers
     def gather_rows(self, a: np.ndarray) -> np.ndarray:
@@ -164,7 +166,7 @@ class ReplicatedAlgebra:
         lu, piv, info = _getrf(S)
         self.factorizations += 1
         ok = info == 0 and bool(np.all(np.isfinite(lu))) and bool(np.all(np.isfinite(Y_loc)))
-        if not self.comm.allreduce(ok, op=MPI.LAND):
+        if not self._coll.all(ok):
             raise SingularBlock("Schur complement C_q M^-1 C_q^T is singular or M is singular")
         self._schur_key, self._Y_loc, self._S_lu = key, Y_loc, (lu, piv)
         return Y_loc, self._S_lu
