@@ -129,12 +129,21 @@ def run(args, petsc_args) -> int:
             b["element"] == "rigid" for b in scene.data["bodies"].values()):
         return _fail("scene error at 'output.fields': the scene has no ANCF body (fields are "
                      "the nodal positions and element measures of ANCF meshes)", 2)
-    if args.restart and scene.data["output"]["energy"]:
-        return _fail("--restart with output.energy = true: the energy account's work integrals "
-                     "are not in the checkpoint yet (run without energy, or from t = 0)", 2)
+    settings = scene.data["integrator"]
+    if (settings["method"] == "ts_alpha" and settings.get("tol") is not None
+            and settings.get("error_norm") == "petsc"
+            and (args.restart or scene.data["output"]["checkpoint_every"])):
+        what = "--restart" if args.restart else "scene error at 'output.checkpoint_every'"
+        return _fail(f"{what}: integrator.error_norm = \"petsc\" cannot be checkpointed "
+                     "(PETSc's TSAdapt keeps its error history inside PETSc); use the default "
+                     "error_norm = \"positions\"", 2)
     restart = _read_restart(args.restart, scene) if args.restart else None
     if isinstance(restart, int):
         return restart
+    if restart is not None:
+        restart = _restart_output(restart, scene.data["output"])
+        if isinstance(restart, str):
+            return _fail(f"--restart: {restart}", 2)
     from petsc4py import PETSc
 
     from .integrators import make_integrator
@@ -169,6 +178,28 @@ def _read_restart(path, scene):
     if problem:
         return _fail(problem, 2)
     return _world().bcast(got)
+
+
+def _restart_output(restart, output):
+    """The checkpoint's (state, series, attributes) with the recorded series this run's output
+    keeps (energies and field times only if it records them), or why the checkpoint cannot
+    continue that output (it was written without it)."""
+    state, series, attrs = restart
+    rec = state["recorder"]
+    for key, part, off in (("energy", "energy", "output.energy = false"),
+                           ("fields", "fields", "no output.fields")):
+        if output.get(key) and part not in rec:
+            return (f"the checkpoint was written without output.{key} (its {part} history "
+                    f"before t = {attrs['t']:.6g} s is not in it): restart with {off}, or "
+                    "rerun from t = 0")
+    keep = {name: rows for name, rows in series.items()
+            if not (name.startswith("energy/") and not output.get("energy"))
+            and not (name.startswith("fields/") and not output.get("fields"))}
+    if not output.get("energy"):
+        rec.pop("energy", None)
+    if not output.get("fields"):
+        rec.pop("fields", None)
+    return state, keep, attrs
 
 
 def _open_stream(args, out, scene, integ):
@@ -222,6 +253,9 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
             t_start = float(attrs["t"])
             integ.restore_state(state["integrator"])
             rec.restore_state(state["recorder"])
+            caveat = integ.restart_caveat()
+            if caveat and _rank() == 0:
+                print(f"ancf-petsc: note: --restart: {caveat}", file=sys.stderr)
             if stream is not None:
                 stream.preload(series)
         rec.checkpoints = ckpt = Checkpoints(checkpoint_path(out, output),
@@ -246,7 +280,8 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
                    "steps_accepted": rec.steps_accepted, "t_final": rec.t_last}
     summary.update(scene=scene.name, terms=model.term_names)
     if restart is not None:
-        summary.update(restarted_from=os.path.abspath(args.restart), restart_t=t_start)
+        summary.update(restarted_from=os.path.abspath(args.restart), restart_t=t_start,
+                       restart_exact=integ.restart_caveat() is None)
     if ckpt.written:
         summary.update(checkpoint=ckpt.path, checkpoint_t=ckpt.t_last)
     return _close(stream, summary, integ, rec, status)

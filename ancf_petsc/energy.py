@@ -80,6 +80,28 @@ class EnergyAccount:
                 "external_work": external, "constraint_work": self.constraint_work,
                 "total": total}
 
+    def checkpoint_state(self) -> dict:
+        """What a restarted run needs to continue the account (collective): the work integrals
+        with their previous states, E(0) and the previous constraint power."""
+        from .integrators.checkpointing import StateLayout
+
+        layout = StateLayout(self.model)
+        return {"e0": self.e0, "constraint_work": self.constraint_work,
+                "last_power": None if self._last is None else list(self._last),
+                "dissipation": self.dissipation.checkpoint_state(layout),
+                "external": self.external.checkpoint_state(layout)}
+
+    def restore_state(self, state: dict):
+        from .integrators.checkpointing import StateLayout
+
+        layout = StateLayout(self.model)
+        self.e0 = None if state["e0"] is None else float(state["e0"])
+        self.constraint_work = float(state["constraint_work"])
+        last = state["last_power"]
+        self._last = None if last is None else (float(last[0]), float(last[1]))
+        self.dissipation.restore_state(state["dissipation"], layout)
+        self.external.restore_state(state["external"], layout)
+
     def destroy(self):
         self.dissipation.destroy()
         self.external.destroy()

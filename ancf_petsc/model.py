@@ -201,23 +201,32 @@ class Model:
         for t in self.terms:
             t.reset_counters()
 
-    def inverted_element(self, x: PETSc.Vec):
-        """(body, element, det J) of the element with the smallest det J ≤ 0 at a quadrature
-        point of the state ``x`` (an inverted element; NaN for non-finite coordinates), or
-        None when every det J > 0; the same answer on every rank (collective: one
-        allgather of one triple)."""
-        def key(hit):                     # NaN first, then the smallest det J
-            return -np.inf if hit[0] != hit[0] else hit[0]
-
+    def inadmissible_element(self, x: PETSc.Vec):
+        """Why the state ``x`` is not physical, as (body, element, kind, value, bound), or None:
+        kind ``"inverted"`` for the element with the smallest det J ≤ 0 at a quadrature point
+        (value det J, NaN for non-finite coordinates, bound 0); else ``"compressed"`` /
+        ``"stretched"`` for the element whose smallest / largest principal stretch lies
+        outside its law's ``stretch_range`` (value the stretch, bound the range's end).
+        The same answer on every rank (collective: one allgather of each rank's candidates,
+        picked in rank order)."""
         self.dofmap.gather(x, self.e_fixed_loc, self.e_loc)
-        best = (np.inf, "", -1)
+        hits = []
         for term in self.terms:
-            if hasattr(term, "min_det"):
-                d, el = term.min_det(self.e_loc)
-                best = min(best, (d, term.block.name, el), key=key)
-        if self.comm.getSize() > 1:                  # rank order: the same pick everywhere
-            best = min(self.comm.tompi4py().allgather(best), key=key)
-        return None if best[0] > 0.0 else (best[1], best[2], best[0])
+            if not hasattr(term, "extremes"):
+                continue
+            (d, el_d), (lo, el_lo), (hi, el_hi) = term.extremes(self.e_loc)
+            name, (rlo, rhi) = term.block.name, term.stretch_range
+            if not d > 0.0:
+                hits.append((0, -np.inf if d != d else d, name, el_d, "inverted", d, 0.0))
+            if lo < rlo:
+                hits.append((1, lo / rlo, name, el_lo, "compressed", lo, rlo))
+            if hi > rhi:
+                hits.append((1, rhi / hi, name, el_hi, "stretched", hi, rhi))
+        best = min(hits, default=None)    # inversions first, then the farthest out of range
+        if self.comm.getSize() > 1:
+            found = [h for h in self.comm.tompi4py().allgather(best) if h is not None]
+            best = min(found, default=None)
+        return None if best is None else best[2:]
 
     # ------------------------------------------------------------------ output
     def probe_values(self, x: PETSc.Vec) -> np.ndarray:

@@ -24,8 +24,9 @@ class InternalForces(ElementTerm):
     tangent_event = PETSc.Log.Event("ANCF_QintTangent")
 
     def __init__(self, name, block, G, wdet, law: int, params, vdim: int, kernels=elastic3d,
-                 first_element: int = 0):
+                 first_element: int = 0, stretch_range=(0.0, np.inf)):
         super().__init__(name, block, vdim)
+        self.stretch_range = (float(stretch_range[0]), float(stretch_range[1]))
         self.first_element = int(first_element)   # body element index of local element 0
         self.kernels = kernels            # kernels.elastic3d or kernels.elastic2d (planar)
         self.G, self.wdet = G, wdet
@@ -36,11 +37,14 @@ class InternalForces(ElementTerm):
         self.kernels.internal_forces(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
                                      self.params, out)
 
-    def min_det(self, e_loc) -> tuple[float, int]:
-        """(smallest det J over this rank's quadrature points, its element's index in the
-        body) (:mod:`ancf_petsc.kernels.inversion`)."""
-        d, el = inversion.min_det(e_loc.reshape(-1, self.vdim), self.block.conn_nv, self.G)
-        return d, self.first_element + el
+    def extremes(self, e_loc):
+        """Over this rank's quadrature points: ((smallest det J, element), (smallest principal
+        stretch, element), (largest, element)), element indices in the body; the stretches
+        only when the law's ``stretch_range`` is bounded (:mod:`ancf_petsc.kernels.inversion`)."""
+        lo, hi = self.stretch_range
+        found = inversion.extremes(e_loc.reshape(-1, self.vdim), self.block.conn_nv, self.G,
+                                   ranged=lo > 0.0 or hi < np.inf)
+        return tuple((v, self.first_element + el if el >= 0 else -1) for v, el in found)
 
     def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
         """K += ∂Q_int/∂e (no rate dependence)."""

@@ -47,6 +47,19 @@ class TermWork:
         x.copy(self._x_prev)
         return self.work
 
+    def checkpoint_state(self, layout) -> dict:
+        """The work so far and the previous state's Q and q (global arrays in coordinate order,
+        ``layout`` an :class:`~ancf_petsc.integrators.checkpointing.StateLayout`). Collective."""
+        return {"work": self.work, "started": self._started,
+                "f_prev": layout.gather(self._f_prev.getArray(readonly=True)),
+                "x_prev": layout.gather(self._x_prev.getArray(readonly=True))}
+
+    def restore_state(self, state: dict, layout):
+        """Continue from :meth:`checkpoint_state` (written on any number of ranks)."""
+        self.work, self._started = float(state["work"]), bool(state["started"])
+        self._f_prev.setArray(layout.scatter(state["f_prev"]))
+        self._x_prev.setArray(layout.scatter(state["x_prev"]))
+
     def destroy(self):
         for o in (self._f, self._f_prev, self._x_prev, self._dx):
             o.destroy()

@@ -136,18 +136,26 @@ class Integrator(ABC):
 
     def inverted(self, t: float, x) -> str | None:
         """Why the coordinates ``x`` (a Vec) at time t are not a physical state, or None: an
-        element with det J ≤ 0 at a quadrature point (turned inside out), or non-finite
-        coordinates. Collective; every method checks each step it accepts and rejects the
-        step (retried with a smaller one) or, where no smaller step is allowed, stops the run
-        with this message."""
-        if not any(hasattr(term, "min_det") for term in self.model.terms):
+        element with det J ≤ 0 at a quadrature point (turned inside out), non-finite
+        coordinates, or a principal stretch outside the law's ``stretch_range``
+        (:meth:`ancf_petsc.model.Model.inadmissible_element`). Collective; every method checks
+        each step it accepts and rejects the step (retried with a smaller one) or, where no
+        smaller step is allowed, stops the run with this message."""
+        if not any(hasattr(term, "extremes") for term in self.model.terms):
             return None
-        hit = self.model.inverted_element(x)
+        hit = self.model.inadmissible_element(x)
         if hit is None:
             return None
-        body, el, d = hit
-        what = ("has non-finite coordinates (NaN/Inf)" if d != d else
-                f"inverted (det J = {d:.3g} <= 0 at a quadrature point)")
+        body, el, kind, value, bound = hit
+        if kind == "inverted":
+            what = ("has non-finite coordinates (NaN/Inf)" if value != value else
+                    f"inverted (det J = {value:.3g} <= 0 at a quadrature point)")
+        else:
+            b = next(b for b in self.model.bodies if b.name == body)
+            side = "<" if kind == "compressed" else ">"
+            what = (f"{kind} beyond the range of law '{b.material['law']}' (principal "
+                    f"stretch {value:.6g} {side} {bound:.6g} = materials."
+                    f"{b.table['material']}.stretch_range[{int(side == '>')}])")
         return f"element {el} of body '{body}' {what} at t = {t:.6g} s"
 
     # ------------------------------------------------------------------ checkpoints
@@ -160,6 +168,14 @@ class Integrator(ABC):
                 "step_sizes": [observe.t_last, observe.h_min, observe.h_max],
                 "wall_time_s": wall0 + self.coll.max(time.perf_counter() - t0),
                 "cpu_time_s": cpu0 + self.coll.max(time.process_time() - c0)}
+
+    def restart_caveat(self) -> str | None:
+        """Why a restart of these settings is not bit for bit (None: it is)."""
+        return None
+
+    def checkpoint_refusal(self) -> str | None:
+        """Why these settings cannot be checkpointed at all (None: they can)."""
+        return None
 
     def restore_state(self, state: dict) -> None:
         """Make the next :meth:`run` continue from ``state`` (a :meth:`checkpoint_state`,

@@ -125,6 +125,24 @@ class TSAlpha(Integrator):
             eqs.destroy()
 
     # ------------------------------------------------------------------ checkpoints
+    def restart_caveat(self) -> str | None:
+        """Why a restart of these settings continues to the tolerances rather than bit for
+        bit, or None (docs/notes.md, "Checkpoints"): PETSc keeps a lagged Jacobian's state
+        internally, so it is not in the checkpoint."""
+        if self.settings.jacobian_lag > 1:
+            return ("the continuation agrees with an uninterrupted run to the Newton and step "
+                    f"tolerances, not bit for bit: the lagged Jacobian (jacobian_lag = "
+                    f"{self.settings.jacobian_lag}) is rebuilt at the restart")
+        return None
+
+    def checkpoint_refusal(self) -> str | None:
+        s = self.settings
+        if s.tol is not None and s.error_norm == "petsc":
+            return ('integrator.error_norm = "petsc" cannot be checkpointed: PETSc\'s TSAdapt '
+                    "keeps its error history inside PETSc and a restarted run rejects every "
+                    'step (use the default error_norm = "positions")')
+        return None
+
     def checkpoint_state(self) -> dict:
         """The base parts, the step controller and next step, ALPHA2's (X, V, A) — A the
         next step's A0 (:class:`~.alpha2.Alpha2State`) — in the augmented layout (coordinates

@@ -231,6 +231,9 @@ class Checkpoints:
         written before the first step (a restart from t = 0 is a new run)."""
         if self.recorder.calls <= 1:
             return None
+        refused = self.integ.checkpoint_refusal()
+        if refused:
+            return f"no checkpoint written: {refused}"
         state = {"integrator": self.integ.checkpoint_state(),
                  "recorder": self.recorder.checkpoint_state()}
         problem = None

@@ -122,6 +122,44 @@ class FieldRecorder:
             x.copy(self._last[1])
             self._last = (t, self._last[1])
 
+    def checkpoint_state(self) -> dict:
+        """What a restarted run needs to continue the snapshots (collective): the counters,
+        the last state not taken (global coordinates) and, on rank 0, every snapshot written
+        so far (the restarted run's result file holds them again: the whole history)."""
+        from ..integrators.checkpointing import StateLayout
+
+        state = {"calls": self.calls, "snapshots": self.snapshots,
+                 "last_t": None if self._last is None else self._last[0]}
+        if self._last is not None:
+            state["last_x"] = StateLayout(self.model).gather(self._last[1].getArray(
+                readonly=True))
+        if self.stream is not None:
+            g = self.stream.file["fields"]
+            names = [f"{kind}/{key}" for kind in ("positions", "det_J", "strain_norm")
+                     if kind in g for key in g[kind]]
+            state["datasets"] = {f"fields/{n}": g[n][()] for n in names}
+            state["times"] = {f"fields/{n}": float(g[n].attrs["time"]) for n in names}
+        return state
+
+    def restore_state(self, state: dict):
+        """Continue from :meth:`checkpoint_state`; rank 0 writes the earlier snapshots."""
+        self.calls, self.snapshots = int(state["calls"]), int(state["snapshots"])
+        if state["last_t"] is not None:
+            from ..integrators.checkpointing import StateLayout
+
+            x = self.model.create_vec()
+            x.setArray(StateLayout(self.model).scatter(state["last_x"]))
+            self._last = (float(state["last_t"]), x)
+        if self.stream is not None:
+            datasets = state.get("datasets", {})
+            taken = {k for k in datasets if k.startswith("fields/positions/")}
+            if len(taken) != self.snapshots:
+                raise ValueError(f"the checkpoint holds {len(taken)} field snapshots of "
+                                 f"{self.snapshots}")
+            times = state["times"]
+            self.stream.write_snapshot({k: (np.asarray(a), {"time": times[k]})
+                                        for k, a in datasets.items()})
+
     def finish(self):
         """Take the last observed state if it was not taken."""
         if self._last is not None:

@@ -95,9 +95,15 @@ class ProbeRecorder:
 
     def checkpoint_state(self) -> dict:
         """What a restarted run needs to record the same rows (the rows are the stream's)."""
-        return {"calls": self.calls, "t_first": self.t_first, "t_last": self.t_last,
-                "recorded": self.recorded, "last_t": self._last,
-                "last_values": None if self._last is None else self._last_probes()}
+        state = {"calls": self.calls, "t_first": self.t_first, "t_last": self.t_last,
+                 "recorded": self.recorded, "last_t": self._last,
+                 "last_values": None if self._last is None else self._last_probes()}
+        if self.energy is not None:                       # collective
+            state["energy"] = self.energy.checkpoint_state()
+            state["last_energies"] = dict(self._e_last) if self._last is not None else None
+        if self.fields is not None:
+            state["fields"] = self.fields.checkpoint_state()
+        return state
 
     def restore_state(self, state: dict):
         self.calls, self.recorded = int(state["calls"]), int(state["recorded"])
@@ -105,6 +111,17 @@ class ProbeRecorder:
         self._last = state["last_t"]
         self._last_values = (None if state["last_t"] is None
                              else np.asarray(state["last_values"]))
+        if self.energy is not None:
+            if "energy" not in state:
+                raise ValueError("the checkpoint holds no energy account (written with "
+                                 "output.energy = false): restart with output.energy = false")
+            self.energy.restore_state(state["energy"])
+            self._e_last = {k: float(v) for k, v in (state["last_energies"] or {}).items()}
+        if self.fields is not None:
+            if "fields" not in state:
+                raise ValueError("the checkpoint holds no field snapshots (written without "
+                                 "output.fields): restart without output.fields")
+            self.fields.restore_state(state["fields"])
 
     def _last_probes(self):
         """Probe values of the last unrecorded state (collective)."""

@@ -36,7 +36,15 @@ from . import hooke, kelvin_voigt, mooney_rivlin, navier_stokes, neo_hookean, ye
 from .plane import plane_params
 
 __all__ = ["Param", "Form", "Law", "Damping", "LAWS", "FORMS", "DAMPING", "HOOKE", "code",
-           "kernel_law", "damping_law", "tangent_level"]
+           "kernel_law", "damping_law", "tangent_level", "STRETCH_RANGE_DOC"]
+
+STRETCH_RANGE_DOC = (
+    "Principal stretches [lo, hi] within which the law is meaningful; a state outside them "
+    "(at a quadrature point) rejects the step and, if it persists, stops the run naming the "
+    "element (det J > 0 is always required). Default: hooke [1/sqrt(3), sqrt(3)] = "
+    "[0.5774, 1.732] (St. Venant-Kirchhoff loses stability in compression at its uniaxial "
+    "limit point lambda = 1/sqrt(3) and is a small-strain law: Green strain <= 1), the "
+    "hyperelastic laws [0, inf] (no bound besides det J > 0).")
 
 
 @dataclass(frozen=True)
@@ -79,6 +87,9 @@ class Law:
     form_doc: str = ""
     default_form: str = ""
     plane_stress: bool = False
+    stretch_range: tuple[float, float] = (0.0, float("inf"))
+    """Default range of the principal stretches in which the law is meaningful: a state
+    outside it stops the run (`kernels.inversion`; det J > 0 is always required)."""
 
     @property
     def form_names(self) -> tuple[str, ...]:
@@ -111,7 +122,8 @@ LAWS: dict[str, Law] = {law.name: law for law in (
          Param("poisson", "Poisson's ratio.", lo=-1.0, lo_open=True, hi=0.5, hi_open=True,
                default=0.0)),
         lambda m: np.array(hooke.lame(m["young"], m["poisson"])),
-        (Form("", hooke.point, (1, 2)),), plane_stress=True),
+        (Form("", hooke.point, (1, 2)),), plane_stress=True,
+        stretch_range=(1.0 / np.sqrt(3.0), np.sqrt(3.0))),
     Law("neo_hookean", "Incompressible neo-Hookean law with the volumetric penalty "
         "k (J - 1)^2 / 2 (paper eq. 16); on beam2d in plane strain.",
         (Param("phi", "Material constant phi (small-strain shear modulus).", unit="Pa",

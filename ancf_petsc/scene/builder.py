@@ -79,7 +79,8 @@ def build_model(scene, comm) -> Model:
         law, params = kernel_law(b.material, plane)
         terms.append(InternalForces(f"internal:{b.name}:{b.material['law']}", dofmap.blocks[b.name],
                                     G, wdet, law, params, vdim, ELASTIC[vdim],
-                                    first_element=sl.start))
+                                    first_element=sl.start,
+                                    stretch_range=b.material["stretch_range"]))
         damping = damping_law(b.material, plane)
         if damping is not None:
             terms.append(ViscousForces(f"damping:{b.name}:{b.material['damping']}",

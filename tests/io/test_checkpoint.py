@@ -207,3 +207,107 @@ def test_checkpoints_move_between_rank_counts(tmp_path, capsys, case):
     assert_same_history(two, one, 1e-10)                      # 1 and 2 ranks
     assert_same_history(one, tmp_path / "2to1.h5", 1e-10)
     assert_same_history(two, tmp_path / "1to2.h5", 1e-10)
+
+
+# ------------------------------------------------------------------ energies and fields
+def _energies(path):
+    with h5py.File(path, "r") as f:
+        return {k: f["energy"][k][:] for k in f["energy"]}
+
+
+@pytest.mark.parametrize("case", ["ts_alpha", "tlismni_adams"])
+def test_a_restart_continues_the_energy_account(shared_tmp, capsys, case):
+    """The work integrals (external, dissipated, constraint) carry over: the restarted run's
+    /energy series are the uninterrupted run's."""
+    scene, extra, every = CASES[case]
+    extra = extra + ["--set", "output.energy=true"]
+    full, cont = shared_tmp / "full.h5", shared_tmp / "cont.h5"
+    assert run(capsys, scene, full, extra + ["--set", f"output.checkpoint_every={every}"])[0] == 0
+    status, captured, _ = run(capsys, scene, cont,
+                              extra + ["--restart", checkpoint_path(str(full), {})])
+    assert status == 0, captured.err
+    assert_same_history(full, cont, 1e-12)
+    a, b = _energies(full), _energies(cont)
+    assert set(a) == set(b) and len(a["total"]) == len(read(full)[0])
+    scale = max(np.abs(a[k]).max() for k in ("kinetic", "strain", "external_work"))
+    assert scale > 0.0
+    for k in a:
+        assert np.abs(b[k] - a[k]).max() <= 1e-12 * scale, k
+
+
+def test_a_restart_without_the_energy_account_in_the_checkpoint_is_refused(shared_tmp, capsys):
+    good = shared_tmp / "g.h5"
+    assert run(capsys, "cantilever_static.toml", good,
+               ["--set", "output.checkpoint_every=2.0"])[0] == 0
+    err = bad_restart(capsys, shared_tmp, checkpoint_path(str(good), {}),
+                      ["--set", "output.energy=true"])
+    assert "written without output.energy" in err and "restart with output.energy = false" in err
+
+
+def test_a_restart_continues_the_field_snapshots(shared_tmp, capsys):
+    """Snapshots taken before the checkpoint are carried in it: the restarted result holds the
+    whole series, numbered and timed as the uninterrupted run's, and its XDMF lists them."""
+    meshio = pytest.importorskip("meshio")
+    scene, extra, every = CASES["ts_alpha"]
+    extra = extra + ["--set", "output.fields={every = 7}"]
+    full, cont = shared_tmp / "full.h5", shared_tmp / "cont.h5"
+    assert run(capsys, scene, full, extra + ["--set", f"output.checkpoint_every={every}"])[0] == 0
+    status, captured, _ = run(capsys, scene, cont,
+                              extra + ["--restart", checkpoint_path(str(full), {})])
+    assert status == 0, captured.err
+    with h5py.File(full, "r") as fa, h5py.File(cont, "r") as fb:
+        ta, tb = fa["fields/time"][:], fb["fields/time"][:]
+        assert len(ta) == 16 and np.array_equal(ta, tb)     # t = 0, every 7th of 100, the last
+        for kind in ("positions", "det_J", "strain_norm"):
+            assert sorted(fa["fields"][kind]) == sorted(fb["fields"][kind])
+            for key in fa["fields"][kind]:
+                a, b = fa["fields"][kind][key], fb["fields"][kind][key]
+                assert a.attrs["time"] == b.attrs["time"]
+                np.testing.assert_allclose(b[()], a[()], rtol=0, atol=1e-12 * max(
+                    np.abs(a[()]).max(), 1.0))
+    if world().rank == 0:
+        with meshio.xdmf.TimeSeriesReader(str(os.path.splitext(cont)[0] + ".xdmf")) as r:
+            r.read_points_cells()
+            times = [r.read_data(k)[0] for k in range(r.num_steps)]
+        np.testing.assert_allclose(times, ta, rtol=1e-15)
+
+
+def test_a_restart_with_a_lagged_jacobian_says_it_is_not_bit_for_bit(shared_tmp, capsys):
+    """A lagged Jacobian keeps its count inside PETSc: the continuation agrees to the
+    tolerances, and the run says so (stderr, summary, result attributes)."""
+    scene = "planar_pendulum.toml"
+    extra = SOFT + ["--set", 'integrator={method="ts_alpha", t_end=0.05, tol=1e-5, '
+                             'jacobian_lag=3}']
+    full, cont = shared_tmp / "full.h5", shared_tmp / "cont.h5"
+    assert run(capsys, scene, full, extra + ["--set", "output.checkpoint_every=0.03"])[0] == 0
+    status, captured, summary = run(capsys, scene, cont,
+                                    extra + ["--restart", checkpoint_path(str(full), {})])
+    assert status == 0 and summary["restart_exact"] is False
+    if world().rank == 0:
+        assert "note: --restart: the continuation agrees with an uninterrupted run to the " \
+            "Newton and step tolerances, not bit for bit" in captured.err
+    (ta, pa, _, _), (tb, pb, _, attrs) = read(full), read(cont)
+    assert attrs["complete"] == True and attrs["restart_exact"] == False   # noqa: E712
+    assert abs(tb[-1] - ta[-1]) <= 1e-12 and np.abs(pb["tip"][-1] - pa["tip"][-1]).max() < 1e-4
+
+
+def test_petsc_adapt_refuses_checkpoints_before_any_work(shared_tmp, capsys):
+    """PETSc's TSAdapt cannot be continued (a restarted run rejected every step): checkpoints
+    and restarts of error_norm = "petsc" are refused with the reason."""
+    table = ["--set", 'integrator={method="ts_alpha", t_end=0.004, tol=1e-4, '
+                      'error_norm="petsc"}']
+    out = shared_tmp / "r.h5"
+    status, captured, _ = run(capsys, "cantilever_dynamic.toml", out,
+                              table + ["--set", "output.checkpoint_every=0.002"])
+    assert status == 2 and not out.exists()
+    good = shared_tmp / "g.h5"
+    assert run(capsys, "cantilever_dynamic.toml", good,
+               ["--set", "integrator.t_end=0.004", "--set", "output.checkpoint_every=0.002"])[0] == 0
+    status, captured2, _ = run(capsys, "cantilever_dynamic.toml", out,
+                               table + ["--restart", checkpoint_path(str(good), {})])
+    assert status == 2 and not out.exists()
+    if world().rank == 0:
+        assert "scene error at 'output.checkpoint_every': integrator.error_norm = \"petsc\" " \
+            "cannot be checkpointed" in captured.err
+        assert "--restart: integrator.error_norm = \"petsc\" cannot be checkpointed" \
+            in captured2.err

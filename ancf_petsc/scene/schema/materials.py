@@ -4,10 +4,10 @@ scene key here, with its documentation)."""
 
 from __future__ import annotations
 
-from ...materials.laws import DAMPING, LAWS, Param
+from ...materials.laws import DAMPING, LAWS, STRETCH_RANGE_DOC, Param
 from ..checks import POSITIVE, Check, Rule, at_least, between, greater, one_of
 from ..errors import SceneError
-from ..kinds import FLOAT, STRING
+from ..kinds import FLOAT, STRING, Vector
 from ..spec import OPTIONAL, REQUIRED, Field, Table, Variant
 
 DAMPING_KEYS = {d.name: tuple(p.key for p in d.params) for d in DAMPING.values()}
@@ -54,8 +54,14 @@ damping_keys = Rule("the keys of the chosen `damping` model are required, those 
                     _damping_keys)
 
 
+STRETCH_RANGE = Check("[lo, hi] with 0 <= lo < 1 < hi",
+                      lambda v: 0.0 <= v[0] < 1.0 < v[1])
+
+
 def _law_variant(law) -> Variant:
     fields = tuple(_field(p) for p in law.params)
+    fields += (Field("stretch_range", Vector(FLOAT, 2), STRETCH_RANGE_DOC,
+                     default=[float(x) for x in law.stretch_range], check=STRETCH_RANGE),)
     if law.form_names:
         fields += (Field("form", STRING, law.form_doc, default=law.default_form,
                          check=one_of(*law.form_names)),)
