@@ -40,10 +40,10 @@ class InternalForces(ElementTerm):
     def extremes(self, e_loc):
         """Over this rank's quadrature points: ((smallest det J, element), (smallest principal
         stretch, element), (largest, element)), element indices in the body; the stretches
-        only when the law's ``stretch_range`` is bounded (:mod:`ancf_petsc.kernels.inversion`)."""
-        lo, hi = self.stretch_range
+        over the points that can lie outside the law's ``stretch_range``
+        (:mod:`ancf_petsc.kernels.inversion`)."""
         found = inversion.extremes(e_loc.reshape(-1, self.vdim), self.block.conn_nv, self.G,
-                                   ranged=lo > 0.0 or hi < np.inf)
+                                   self.stretch_range)
         return tuple((v, self.first_element + el if el >= 0 else -1) for v, el in found)
 
     def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):

@@ -9,9 +9,11 @@ of C = JᵀJ (in-plane C for planar elements); a law is only meaningful inside i
 range (``stretch_range`` of the material, `materials.laws`): St. Venant–Kirchhoff softens
 to zero stress under compression beyond λ = 1/√3, its limit point in uniaxial compression.
 
-One pass over the points, no allocation besides the element scratch; the eigenvalues are
-computed only when the range is bounded. The integrators call it once per accepted step
-(:meth:`ancf_petsc.model.Model.inadmissible_element`).
+One pass over the points, no allocation besides the element scratch. The eigenvalues are
+computed only where Gershgorin's discs of C do not already place them inside the range (a
+few additions per point: in the small strains of most runs no eigenvalue is computed), so
+the stretches reported are exact for every point that can be out of range. The integrators
+call it once per accepted step (:meth:`ancf_petsc.model.Model.inadmissible_element`).
 """
 
 import math
@@ -57,8 +59,17 @@ def principal_squares2(j00, j01, j10, j11):
     return m - s, m + s
 
 
+@njit(cache=True, inline="always")
+def _discs3(C):
+    """Gershgorin's bounds (lower, upper) on the eigenvalues of the symmetric C (Voigt)."""
+    c11, c22, c33, c12, c13, c23 = C
+    a12, a13, a23 = abs(c12), abs(c13), abs(c23)
+    r1, r2, r3 = a12 + a13, a12 + a23, a13 + a23
+    return (min(c11 - r1, min(c22 - r2, c33 - r3)), max(c11 + r1, max(c22 + r2, c33 + r3)))
+
+
 @njit(cache=True)
-def _extremes3(e_nv, conn_nv, G, ranged):
+def _extremes3(e_nv, conn_nv, G, lo2, hi2):
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
     ee = np.empty((na, 3))
     dmin, at_d = np.inf, -1
@@ -72,8 +83,10 @@ def _extremes3(e_nv, conn_nv, G, ranged):
                 dmin, at_d = d, el
                 if not d == d:
                     return dmin, at_d, smin, at_lo, smax, at_hi
-            if ranged:
-                lo, hi = principal_squares3(right_cauchy_green(J))
+            C = right_cauchy_green(J)
+            glo, ghi = _discs3(C)
+            if glo < lo2 or ghi > hi2:       # possibly out of range: the exact eigenvalues
+                lo, hi = principal_squares3(C)
                 if lo < smin:
                     smin, at_lo = lo, el
                 if hi > smax:
@@ -82,7 +95,7 @@ def _extremes3(e_nv, conn_nv, G, ranged):
 
 
 @njit(cache=True)
-def _extremes2(e_nv, conn_nv, G, ranged):
+def _extremes2(e_nv, conn_nv, G, lo2, hi2):
     ne, nq, na = G.shape[0], G.shape[1], G.shape[2]
     ee = np.empty((na, 2))
     dmin, at_d = np.inf, -1
@@ -96,7 +109,10 @@ def _extremes2(e_nv, conn_nv, G, ranged):
                 dmin, at_d = d, el
                 if not d == d:
                     return dmin, at_d, smin, at_lo, smax, at_hi
-            if ranged:
+            a = j00 * j00 + j10 * j10
+            b = j01 * j01 + j11 * j11
+            c = abs(j00 * j01 + j10 * j11)
+            if min(a, b) - c < lo2 or max(a, b) + c > hi2:   # Gershgorin's discs
                 lo, hi = principal_squares2(j00, j01, j10, j11)
                 if lo < smin:
                     smin, at_lo = lo, el
@@ -105,14 +121,16 @@ def _extremes2(e_nv, conn_nv, G, ranged):
     return dmin, at_d, smin, at_lo, smax, at_hi
 
 
-def extremes(e_nv, conn_nv, G, ranged: bool = False):
+def extremes(e_nv, conn_nv, G, stretch_range=(0.0, np.inf)):
     """Over the block's quadrature points: ((smallest det J, its element), (smallest
-    principal stretch, its element), (largest principal stretch, its element)), local element
-    indices; −1 and ±inf for an empty block, and for the stretches unless ``ranged``; a NaN
-    det J (non-finite coordinates) returns at once."""
+    principal stretch, its element), (largest, its element)), local element indices. The
+    stretches are taken over the points that can lie outside ``stretch_range`` (Gershgorin's
+    screen, module docstring; ±inf and −1 where none can): exact wherever one does. −1 and
+    ±inf for an empty block; a NaN det J (non-finite coordinates) returns at once."""
     if G.shape[0] == 0:
         return (np.inf, -1), (np.inf, -1), (-np.inf, -1)
+    lo, hi = float(stretch_range[0]), float(stretch_range[1])
     kernel = _extremes3 if G.shape[3] == 3 else _extremes2
-    d, el_d, lo, el_lo, hi, el_hi = kernel(e_nv, conn_nv, G, ranged)
-    root = (lambda s: math.sqrt(max(s, 0.0))) if ranged else (lambda s: s)
-    return (float(d), int(el_d)), (root(lo), int(el_lo)), (root(hi), int(el_hi))
+    d, el_d, s_lo, el_lo, s_hi, el_hi = kernel(e_nv, conn_nv, G, lo * lo, hi * hi)
+    root = (lambda s: s if math.isinf(s) else math.sqrt(max(s, 0.0)))
+    return (float(d), int(el_d)), (root(s_lo), int(el_lo)), (root(s_hi), int(el_hi))

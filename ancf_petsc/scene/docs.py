@@ -120,7 +120,7 @@ def _default(f: Field) -> str:
         return "optional (`None` if omitted)"
     if isinstance(f.default, Computed):
         return f"`\"{f.default.doc}\"`"
-    return f"`{json.dumps(f.default)}`"
+    return f"`{json.dumps(f.default).replace('Infinity', 'inf')}`"  # TOML spells it inf
 
 
 def _meaning(f: Field, table: Table) -> str:

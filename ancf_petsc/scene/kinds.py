@@ -74,6 +74,17 @@ class _Float(Kind):
         return value
 
 
+class _Bound(_Float):
+    """A real number or +inf (an open upper bound, TOML ``inf``)."""
+
+    name = "float or inf"
+
+    def coerce(self, value, key):
+        if isinstance(value, float) and value == math.inf:
+            return value
+        return super().coerce(value, key)
+
+
 class _Int(Kind):
     name = "int"
 
@@ -187,6 +198,8 @@ STRING, IDENT, FLOAT, INT, BOOL = _String(), _Identifier(), _Float(), _Int(), _B
 OPTIONS, SPACE, FIELDS = _Options(), _Space(), _FieldsOutput()
 NODE = _Node()
 VEC3 = Vector(FLOAT, 3)
+INTERVAL = Vector(_Bound(), 2)
+INTERVAL.name = "array of 2 floats (the second may be inf)"
 INT3 = Vector(INT, 3)
 INT2 = Vector(INT, 2)
 STRINGS = ListOf(STRING)

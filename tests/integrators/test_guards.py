@@ -16,7 +16,7 @@ from ancf_petsc.scene.builder import build_model
 from conftest import example, world
 
 CRUSH = ["--set", "loads.0.force=[-1e12, 0, 0]"]     # pushes the tip through the clamp
-ANY_STRETCH = ["--set", "materials.steel.stretch_range=[0, 1e9]"]   # det J > 0 only
+ANY_STRETCH = ["--set", "materials.steel.stretch_range=[0, inf]"]   # det J > 0 only
 
 
 def run(capsys, scene, out, extra):
@@ -125,7 +125,8 @@ def test_the_absurd_tip_load_stops_the_dynamic_beam(shared_tmp, capsys, extra, s
 @pytest.mark.parametrize("value, says", [
     ("[1.2, 2.0]", "must be [lo, hi] with 0 <= lo < 1 < hi"),
     ("[0.0, 0.9]", "must be [lo, hi] with 0 <= lo < 1 < hi"),
-    ("[0.5]", "array of 2 floats"),
+    ("[0.5]", "array of 2 floats (the second may be inf)"),
+    ("[-inf, 2.0]", "must be finite"),
 ])
 def test_a_bad_stretch_range_is_refused_before_any_work(shared_tmp, capsys, value, says):
     out = shared_tmp / "r.h5"

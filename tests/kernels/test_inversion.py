@@ -25,6 +25,21 @@ def test_principal_squares3_match_an_eigensolver():
         assert hi == pytest.approx(w[-1], rel=1e-7, abs=1e-12)
 
 
+def test_the_screen_finds_every_point_out_of_range():
+    """Random deformations, one point per element: the element of the smallest and largest
+    stretch among those out of [0.8, 1.25] is the eigensolver's."""
+    rng = np.random.default_rng(9)
+    Js = np.eye(3) + 0.15 * rng.standard_normal((300, 3, 3))
+    e_nv, conn, G = block(Js[:, None])
+    for el, J in enumerate(Js):
+        e_nv[3 * el:3 * el + 3] = J.T
+    lam = np.sqrt(np.linalg.eigvalsh(np.einsum("nki,nkj->nij", Js, Js)))
+    _, (lo, el_lo), (hi, el_hi) = extremes(e_nv, conn, G, (0.8, 1.25))
+    assert lam[:, 0].min() < 0.8 and lam[:, -1].max() > 1.25
+    assert (el_lo, el_hi) == (lam[:, 0].argmin(), lam[:, -1].argmax())
+    assert (lo, hi) == (pytest.approx(lam[:, 0].min()), pytest.approx(lam[:, -1].max()))
+
+
 def test_principal_squares2_match_an_eigensolver():
     rng = np.random.default_rng(8)
     for J in list(np.eye(2) + 0.6 * rng.standard_normal((100, 2, 2))) + [np.eye(2)]:
@@ -50,11 +65,13 @@ def test_extremes_name_the_element_of_each_extreme():
     e_nv, conn, G = block(Js)
     for el, J in enumerate(Js[:, 0]):
         e_nv[3 * el:3 * el + 3] = J.T                # e_a = column a of J
-    (d, el_d), (lo, el_lo), (hi, el_hi) = extremes(e_nv, conn, G, ranged=True)
+    (d, el_d), (lo, el_lo), (hi, el_hi) = extremes(e_nv, conn, G, (0.5, 2.0))
     assert (d, el_d) == (pytest.approx(0.4), 2)
     assert (lo, el_lo) == (pytest.approx(0.4), 2) and (hi, el_hi) == (pytest.approx(2.5), 1)
-    # unranged: only det J, the stretches are not computed
-    _, (lo, el_lo), (hi, el_hi) = extremes(e_nv, conn, G)
+    # a range that holds every point: Gershgorin's discs screen them all out
+    _, (lo, el_lo), (hi, el_hi) = extremes(e_nv, conn, G, (0.3, 3.0))
+    assert (lo, el_lo, hi, el_hi) == (np.inf, -1, -np.inf, -1)
+    _, (lo, el_lo), (hi, el_hi) = extremes(e_nv, conn, G)         # no range: det J only
     assert (lo, el_lo, hi, el_hi) == (np.inf, -1, -np.inf, -1)
     # an inverted element (det J < 0) and NaN coordinates
     e_nv[0] = [-1.0, 0.0, 0.0]

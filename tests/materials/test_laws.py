@@ -145,7 +145,8 @@ def test_codes_dispatch_slots_and_schema():
     assert list(MATERIAL.variants) == list(laws.LAWS)
     for name, law in laws.LAWS.items():
         keys = [f.key for f in MATERIAL.variants[name].fields]
-        assert keys == [p.key for p in law.params] + (["form"] if law.form_names else [])
+        assert keys == ([p.key for p in law.params] + ["stretch_range"]
+                        + (["form"] if law.form_names else []))
         for form in law.forms:
             assert laws.code(name, form.name) == laws.FORMS.index((law, form))
 

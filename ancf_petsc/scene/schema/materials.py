@@ -7,7 +7,7 @@ from __future__ import annotations
 from ...materials.laws import DAMPING, LAWS, STRETCH_RANGE_DOC, Param
 from ..checks import POSITIVE, Check, Rule, at_least, between, greater, one_of
 from ..errors import SceneError
-from ..kinds import FLOAT, STRING, Vector
+from ..kinds import FLOAT, INTERVAL, STRING
 from ..spec import OPTIONAL, REQUIRED, Field, Table, Variant
 
 DAMPING_KEYS = {d.name: tuple(p.key for p in d.params) for d in DAMPING.values()}
@@ -60,7 +60,7 @@ STRETCH_RANGE = Check("[lo, hi] with 0 <= lo < 1 < hi",
 
 def _law_variant(law) -> Variant:
     fields = tuple(_field(p) for p in law.params)
-    fields += (Field("stretch_range", Vector(FLOAT, 2), STRETCH_RANGE_DOC,
+    fields += (Field("stretch_range", INTERVAL, STRETCH_RANGE_DOC,
                      default=[float(x) for x in law.stretch_range], check=STRETCH_RANGE),)
     if law.form_names:
         fields += (Field("form", STRING, law.form_doc, default=law.default_form,
