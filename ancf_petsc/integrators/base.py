@@ -153,8 +153,10 @@ class Integrator(ABC):
         else:
             b = next(b for b in self.model.bodies if b.name == body)
             side = "<" if kind == "compressed" else ">"
+            digits = next(d for d in (6, 9, 12, 17) if f"{value:.{d}g}" != f"{bound:.{d}g}"
+                          or d == 17)             # enough digits to tell them apart
             what = (f"{kind} beyond the range of law '{b.material['law']}' (principal "
-                    f"stretch {value:.6g} {side} {bound:.6g} = materials."
+                    f"stretch {value:.{digits}g} {side} {bound:.{digits}g} = materials."
                     f"{b.table['material']}.stretch_range[{int(side == '>')}])")
         return f"element {el} of body '{body}' {what} at t = {t:.6g} s"
 
