@@ -210,14 +210,5 @@ def test_crank_driver_work_closes_the_balance_through_dead_centre(capsys, shared
     assert np.abs(e["total"]).max() < 1e-6 * e["constraint_work"][-1]
 
 
-def test_restart_with_energy_is_refused_before_any_work(capsys, shared_tmp):
-    """The energy account's work integrals are not in a checkpoint: --restart with
-    output.energy is refused with exit 2, nothing written."""
-    out = shared_tmp / "never.h5"
-    status = main(["run", str(example("cantilever_dynamic.toml")), "--out", str(out),
-                   "--quiet", "--set", "output.energy=true",
-                   "--restart", str(shared_tmp / "missing.checkpoint.h5")])
-    err = capsys.readouterr().err
-    assert status == 2 and not out.exists()
-    if world().rank == 0:
-        assert "output.energy" in err and "checkpoint" in err
+# A restart carries the energy account: tests/io/test_checkpoint.py
+# (test_a_restart_continues_the_energy_account and the refusal of a checkpoint without it).
