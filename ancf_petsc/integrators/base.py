@@ -19,6 +19,7 @@ method adds its own (``checkpoint_state`` calling ``super()``).
 
 from __future__ import annotations
 
+import sys
 import time
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
@@ -125,6 +126,9 @@ class Integrator(ABC):
             with scoped_options(self.prefix, self.settings.petsc_options), \
                     scoped_options(self.prefix, GAMG_OPTIONS):
                 self._run(observe, stats)
+        except Exception as exc:
+            self._name_unexpected(exc)
+            raise
         finally:
             if observe.h_max > 0.0:
                 stats.step_size_min, stats.step_size_max = observe.h_min, observe.h_max
@@ -133,6 +137,18 @@ class Integrator(ABC):
             stats.wall_time_s = wall0 + self.coll.max(time.perf_counter() - t0)
             stats.cpu_time_s = cpu0 + self.coll.max(time.process_time() - c0)
         return stats
+
+    def _name_unexpected(self, exc: Exception):
+        """An exception that is not an integration failure (a bug, or an error of one rank
+        only) is named on stderr by every rank that raises it, before the collectives that
+        end the run: if the other ranks did not raise it, those wait for this rank forever
+        (the test harness's watchdog then shows where), and this line says why."""
+        from ..io.interrupt import find_interruption
+
+        if isinstance(exc, IntegrationError) or find_interruption(exc) is not None:
+            return
+        print(f"ancf-petsc: rank {self.comm.getRank()}: {type(exc).__name__} in "
+              f"{self.method}: {exc}", file=sys.stderr, flush=True)
 
     def inverted(self, t: float, x) -> str | None:
         """Why the coordinates ``x`` (a Vec) at time t are not a physical state, or None: an
