@@ -135,6 +135,10 @@ def run(args, petsc_args) -> int:
     restart = _read_restart(args.restart, scene) if args.restart else None
     if isinstance(restart, int):
         return restart
+    if restart is not None:
+        restart = _restart_momentum(restart, scene.data["output"]["momentum"])
+        if isinstance(restart, int):
+            return restart
     from petsc4py import PETSc
 
     from .integrators import make_integrator
@@ -169,6 +173,20 @@ def _read_restart(path, scene):
     if problem:
         return _fail(problem, 2)
     return _world().bcast(got)
+
+
+def _restart_momentum(restart, wanted: bool):
+    """The checkpoint's rows without ``/momentum`` if the run does not record it; exit status
+    2 if it does but the checkpoint's rows have none (the earlier states are not stored)."""
+    state, series, attrs = restart
+    had = any(k.startswith("momentum/") for k in series)
+    if wanted and not had:
+        return _fail("--restart with output.momentum = true: the checkpoint was written without "
+                     "momentum, so the rows before it have none (run without momentum, or "
+                     "from t = 0)", 2)
+    if had and not wanted:
+        series = {k: v for k, v in series.items() if not k.startswith("momentum/")}
+    return state, series, attrs
 
 
 def _open_stream(args, out, scene, integ):
@@ -210,12 +228,15 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
         if fields:
             from .io.fields import FieldRecorder
             fields = FieldRecorder(model, fields["every"], stream, stop)
-        energy = None
+        energy = momentum = None
         if output["energy"]:
             from .energy import EnergyAccount
             energy = EnergyAccount(model)
+        if output["momentum"]:
+            from .momentum import MomentumAccount
+            momentum = MomentumAccount(model)
         rec = ProbeRecorder(model, output["every"], progress, stream, stop, memory=False,
-                            fields=fields or None, energy=energy)
+                            fields=fields or None, energy=energy, momentum=momentum)
         t_start = 0.0
         if restart is not None:
             state, series, attrs = restart

@@ -7,8 +7,10 @@ rank 0, draws the progress bar and asks :class:`~.interrupt.StopRequests` whethe
 must stop (raising :class:`~.interrupt.RunInterrupted` on every rank at the same step).
 With an ``energy`` account (:class:`ancf_petsc.energy.EnergyAccount`, ``[output] energy``) it
 is evaluated at every call (its work integrals need every accepted step) and recorded with
-the probes as ``/energy/<quantity>`` (unit J).
-        self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
+the probes as ``/energy/<quantity>`` (unit J). With a ``momentum`` account
+(:class:`ancf_petsc.momentum.MomentumAccount`, ``[output] momentum``) the momenta of every
+observed state go to ``/momentum/{linear, angular}``: a function of the state, kept for the
+last unrecorded state (and in a checkpoint) like the probe values.
 """
 
 from __future__ import annotations
@@ -28,11 +30,12 @@ class ProbeRecorder:
     are kept in memory (:meth:`arrays`) unless ``memory`` is False (the other ranks of a
     run); ``stop`` is the run's :class:`~.interrupt.StopRequests` (None: no stop checks);
     ``fields`` an optional :class:`~.fields.FieldRecorder` called with every observed state;
-    ``energy`` an energy account called as ``energy(t, x, v)`` (None: no energies).
+    ``energy`` an energy account called as ``energy(t, x, v)`` (None: no energies);
+    ``momentum`` a momentum account, called the same way (None: no momenta).
     """
 
     def __init__(self, model, every: int = 1, progress=None, stream=None, stop=None,
-                 memory: bool = True, fields=None, energy=None):
+                 memory: bool = True, fields=None, energy=None, momentum=None):
         self.model, self.every, self.progress = model, max(1, int(every)), progress
         self.fields = fields
         self.stream, self.stop = stream, stop
@@ -43,9 +46,11 @@ class ProbeRecorder:
         self._last = None              # t of an observed state not yet recorded
         self._x_last = None            # its coordinates (probes are evaluated on kept rows only)
         self._last_values = None       # or its probe values, restored from a checkpoint
-        self._memory = ([], [], []) if stream is None and memory else None
+        self._memory = ([], [], [], []) if stream is None and memory else None
         self.energy = energy
         self._e_last = {}              # the energies of the state not yet recorded
+        self.momentum = momentum
+        self._m_last = {}              # the momenta of the state not yet recorded
         self.checkpoints = None        # the run's io.checkpoint.Checkpoints, if any
         if stream is not None:
             stream.add_series("time")
@@ -55,6 +60,14 @@ class ProbeRecorder:
                 from ..energy import QUANTITIES
                 for name, doc in QUANTITIES.items():
                     stream.add_series(f"energy/{name}", None, {"unit": "J", "description": doc})
+            if momentum is not None:
+                from ..momentum import SERIES
+                for name, (unit, doc) in SERIES.items():
+                    cols = momentum.columns[name]
+                    stream.add_series(f"momentum/{name}", len(cols), {
+                        "unit": unit, "description": doc, "columns": cols,
+                        "about": [0.0, 0.0, 0.0][: len(momentum.columns["linear"])],
+                        "total_mass": momentum.total_mass})
 
     def __call__(self, t, x, v=None):
         keep = self.calls % self.every == 0
@@ -64,14 +77,16 @@ class ProbeRecorder:
         self.t_last = t
         # energies at every call (collective: the work integrals need every accepted step)
         energies = self.energy(t, x, v) if self.energy is not None else {}
+        momenta = self.momentum(t, x, v) if self.momentum is not None else {}   # collective
         if keep:                                # probes only on the rows kept
-            self._record(t, self.model.probe_values(x), energies)   # collective: every rank
+            self._record(t, self.model.probe_values(x), energies, momenta)  # collective
             self._last = None
         else:                                   # the last state, for finish()
             if self._x_last is None:
                 self._x_last = x.duplicate()
             x.copy(self._x_last)
             self._last, self._last_values, self._e_last = t, None, energies
+            self._m_last = momenta
         if self.fields is not None:
             self.fields(t, x, v)                # collective
         if self.progress is not None:
@@ -97,7 +112,9 @@ class ProbeRecorder:
         """What a restarted run needs to record the same rows (the rows are the stream's)."""
         return {"calls": self.calls, "t_first": self.t_first, "t_last": self.t_last,
                 "recorded": self.recorded, "last_t": self._last,
-                "last_values": None if self._last is None else self._last_probes()}
+                "last_values": None if self._last is None else self._last_probes(),
+                "last_momentum": (None if self._last is None or self.momentum is None
+                                  else {k: np.asarray(m) for k, m in self._m_last.items()})}
 
     def restore_state(self, state: dict):
         self.calls, self.recorded = int(state["calls"]), int(state["recorded"])
@@ -105,6 +122,8 @@ class ProbeRecorder:
         self._last = state["last_t"]
         self._last_values = (None if state["last_t"] is None
                              else np.asarray(state["last_values"]))
+        self._m_last = {k: np.asarray(m) for k, m in
+                        (state.get("last_momentum") or {}).items()}
 
     def _last_probes(self):
         """Probe values of the last unrecorded state (collective)."""
@@ -112,18 +131,20 @@ class ProbeRecorder:
             return self._last_values
         return self.model.probe_values(self._x_last)
 
-    def _record(self, t, vals, energies=None):
+    def _record(self, t, vals, energies=None, momenta=None):
         self.recorded += 1
-        energies = energies or {}
+        energies, momenta = energies or {}, momenta or {}
         if self._memory is not None:
             self._memory[0].append(t)
             self._memory[1].append(vals)
             self._memory[2].append(energies)
+            self._memory[3].append(momenta)
             return
         if self.stream is None or (self.stop is not None and self.stop.failure):
             return
         row = {"time": t}
         row.update({f"energy/{k}": e for k, e in energies.items()})
+        row.update({f"momentum/{k}": m for k, m in momenta.items()})
         for k, p in enumerate(self.probes):
             row[f"probes/{p.name}"] = vals[k, : len(p.columns)]
         try:
@@ -136,7 +157,7 @@ class ProbeRecorder:
     def finish(self):
         """Record the last observed state if it was not (``every`` > 1). Collective."""
         if self._last is not None:
-            self._record(self._last, self._last_probes(), self._e_last)
+            self._record(self._last, self._last_probes(), self._e_last, self._m_last)
             self._last = self._last_values = None
         if self._x_last is not None:
             self._x_last.destroy()
@@ -159,4 +180,10 @@ class ProbeRecorder:
     def energies(self) -> dict:
         """In-memory recording with an energy account: {quantity: (nt,)} (J)."""
         rows = self._memory[2]
+        return {k: np.array([r[k] for r in rows]) for k in (rows[0] if rows else {})}
+
+    def momenta(self) -> dict:
+        """In-memory recording with a momentum account: {"linear": (nt, d), "angular":
+        (nt, 3 or 1)}."""
+        rows = self._memory[3]
         return {k: np.array([r[k] for r in rows]) for k in (rows[0] if rows else {})}

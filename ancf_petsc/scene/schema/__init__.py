@@ -39,6 +39,10 @@ OUTPUT = Table(fields=(
     Field("energy", BOOL, "Record the energy balance /energy/{kinetic, strain, dissipated, "
           "external_work, constraint_work, total} (J) at the recorded times; evaluated at "
           "every accepted step (README 'Energy accounting').", default=False),
+    Field("momentum", BOOL, "Record the linear and angular momentum /momentum/{linear, "
+          "angular} (kg m/s, kg m^2/s; about the origin; planar scenes: L_z) at the "
+          "recorded times, exact for the interpolated bodies (ancf_petsc.momentum).",
+          default=False),
     Field("checkpoint_every", FLOAT, "Write a checkpoint (the whole integrator state, to "
           "restart with `ancf-petsc run --restart`) at the first accepted step at or after "
           "every multiple of this simulated time; a run stopped by SIGINT/SIGTERM writes one "
