@@ -11,7 +11,9 @@ skips complete runs) with ``output.energy = true``, and is classified
   max T, max |U|, max |W_ext|, max |W_c|; for a method with numerical damping, HHT α < 0 or
   ρ∞ < 1, only the energy it creates, max total, is bounded: it removes energy by design),
   the constraint probes hold to 1e-8 and the case's own checks pass (elastica tip against the
-  closed form, det J > 0, rigid spin phase, no secular growth of the residual);
+  closed form, det J > 0, rigid spin phase, angular momentum kept (``output.momentum``
+  recorded for the cases that check it: ANGULAR_MOMENTUM_TOL), no secular growth of the
+  residual);
 * ``refused: <reason>``: the run stopped with a clear message naming the reason (a step budget
   ``max_steps``, an inversion, an unsupported combination: exit status 1 or 2 without a
   traceback);
@@ -38,6 +40,14 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EX = ROOT / "examples"
 CONSTRAINT_TOL = 1e-8
+ANGULAR_MOMENTUM_TOL = {"conserving": 1e-8, "other": 1e-3}
+"""Bounds of max |L(t) − L(0)| / |L(0)| of a free body (its forces are internal and objective:
+L is a first integral of the semi-discrete equations, ancf_petsc.momentum). Generalized-α
+with ρ∞ = 1 is the implicit midpoint rule on (e, ė), which keeps quadratic invariants: L to
+the Newton tolerance ("conserving"); the multistep methods do not conserve it and drift
+with their error tolerance ("other": the case's energy bound, a viscous torque from a
+non-objective damping force would stop a 100 rad/s spin within milliseconds).
+hard_cases.json holds the measured ``angular_momentum_drift``."""
 
 # --------------------------------------------------------------------------- methods
 M = {
@@ -84,10 +94,15 @@ CASES = {
                       "tlismni_adams_newton": {}, "tlismni_adams": {"dt": 1e-5},
                       "explicit_adams": {"dt": 1e-5}},
                      1e-3, ("pin", "no_secular_growth")),
+    # 160 turns in 10 s: the fixed step needs 100000 steps (~2 ms each here) and TLISMNI/Adams
+    # Newton ~155000 (tol 1e-6 at 100 rad/s): budgets of minutes, not hours; the adaptive
+    # TS alpha (h ~ 2e-5 s, ~5e5 steps) and explicit Adams (h ~ 1e-6 s) keep BUDGET
     "spinning_beam": ("cantilever_dynamic.toml", _spin_sets(100.0), 10.0, 0.1,
-                      {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-4, "rho_infinity": 1.0},
-                       "tlismni_adams_newton": {}, "explicit_adams": {"dt": 1e-6}},
-                      1e-3, ("no_dissipation", "spin_phase")),
+                      {"ts_alpha_adaptive": {},
+                       "ts_alpha": {"dt": 1e-4, "rho_infinity": 1.0, "max_steps": 110000},
+                       "tlismni_adams_newton": {"max_steps": 200000},
+                       "explicit_adams": {"dt": 1e-6}},
+                      1e-3, ("no_dissipation", "spin_phase", "angular_momentum")),
     # the tire's step costs ~50 ms here: a budget of 2000 steps (the full horizon needs 1000
     # fixed steps; an adaptive run that needs more refuses within minutes)
     "tire_step": ("tire_pressurization.toml",
@@ -145,9 +160,17 @@ def dissipative(keys: dict) -> bool:
     return False
 
 
-def check(case: str, h5: str, bound, checks, damped=False) -> tuple[str, dict]:
+def conserving(keys: dict) -> bool:
+    """Generalized-α with ρ∞ = 1 (α_m = α_f = ½, γ = ½, β = ¼): the implicit midpoint rule on
+    (e, ė), which keeps the angular momentum of a free body exactly (to the Newton
+    tolerance)."""
+    return keys["method"] == "ts_alpha" and keys.get("rho_infinity", 1.0) == 1.0
+
+
+def check(case: str, h5: str, bound, checks, damped=False, keeps_l=False) -> tuple[str, dict]:
     """("ok" or "failed: <why>", measured values) of one complete run; ``damped``: only the
-    positive part of the energy residual is bounded (numerical dissipation is allowed)."""
+    positive part of the energy residual is bounded (numerical dissipation is allowed);
+    ``keeps_l``: the method conserves angular momentum (:func:`conserving`)."""
     import h5py
     import numpy as np
 
@@ -155,8 +178,9 @@ def check(case: str, h5: str, bound, checks, damped=False) -> tuple[str, dict]:
         t = f["time"][:]
         probes = {k: f["probes"][k][:] for k in f["probes"]}
         e = {k: f["energy"][k][:] for k in f["energy"]} if "energy" in f else {}
+        mom = {k: f["momentum"][k][:] for k in f["momentum"]} if "momentum" in f else {}
     vals = {"t_end": float(t[-1]), "rows": int(len(t))}
-    bad = [k for k, v in {**probes, **e}.items() if not np.isfinite(v).all()]
+    bad = [k for k, v in {**probes, **e, **mom}.items() if not np.isfinite(v).all()]
     if bad:
         return f"failed: NaN in {bad}", vals
     if e:
@@ -199,6 +223,18 @@ def check(case: str, h5: str, bound, checks, damped=False) -> tuple[str, dict]:
             vals["dissipated_fraction"] = float(frac)
             if frac > 1e-4:
                 return f"failed: rigid spin dissipated {frac:.3g} of T", vals
+        elif c == "angular_momentum":
+            if "angular" not in mom:
+                return "failed: no /momentum/angular in the result", vals
+            L = mom["angular"]
+            drift = float(np.linalg.norm(L - L[0], axis=1).max() / np.linalg.norm(L[0]))
+            vals.update(angular_momentum_0=[float(c) for c in L[0]],
+                        angular_momentum_drift=drift)
+            tol = ANGULAR_MOMENTUM_TOL["conserving" if keeps_l else "other"]
+            vals["angular_momentum_bound"] = tol
+            if drift > tol:
+                return (f"failed: angular momentum drifts by {drift:.3g} of |L(0)| > "
+                        f"{tol:g}"), vals
         elif c == "spin_phase":
             tip = probes["tip"]
             ang = np.unwrap(np.arctan2(-tip[:, 2], tip[:, 0] - 0.5))
@@ -236,18 +272,21 @@ def run_case(name, quick, out, jobs) -> dict:
     scene, sets, t_end, t_quick, methods, bound, checks = CASES[name]
     t_end = t_quick if quick else t_end
     labels = list(methods)
-    tables, damped = [], {}
+    tables, damped, keeps_l = [], {}, {}
     for lb in labels:
         keys = {**M[lb], "t_end": t_end, **methods[lb]}
         if lb != "static":
             keys.setdefault("max_steps", BUDGET)
         damped[lb] = dissipative(keys)
+        keeps_l[lb] = conserving(keys)
         tables.append("{" + ", ".join(f"{k} = {json.dumps(v) if isinstance(v, str) else repr(v)}"
                                       for k, v in keys.items()) + "}")
     d = out / name
     cmd = [sys.executable, "-m", "ancf_petsc", "sweep", str(EX / scene), "--vary",
            "integrator=" + ",".join(tables), "--out", str(d), "--jobs", str(jobs),
            "--set", "output.energy=true"]
+    if "angular_momentum" in checks:
+        cmd += ["--set", "output.momentum=true"]
     for s in sets:
         cmd += ["--set", s]
     res = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
@@ -262,7 +301,7 @@ def run_case(name, quick, out, jobs) -> dict:
               "log": str(d / "points" / f"p{pt['index']:04d}.log")}
         v = classify(pt)
         if v is None:
-            v, vals = check(name, pt["result"], bound, checks, damped[lb])
+            v, vals = check(name, pt["result"], bound, checks, damped[lb], keeps_l[lb])
             vals["cpu_s"] = pt["summary"].get("cpu_time_s")
             vals["steps"] = pt["summary"].get("steps_accepted")
             measured[lb] = vals
