@@ -2,6 +2,7 @@
 
 Layout of a run's result: ``/time`` (nt), ``/probes/<name>`` (nt × k, attributes ``columns``,
 ``quantity``, ``node``, ``unit``), ``/integrator/<key>`` (the integrator's step log, if any),
+``/energy/<quantity>`` and ``/momentum/{linear, angular}`` (``[output] energy``, ``momentum``),
 and file attributes: every key of the run summary, ``summary_json``, ``complete`` (true;
 false with a ``reason`` in a partial file, :mod:`.stream`), the provenance
 (:func:`provenance_attributes`: ``scene_text`` with its overrides, ``scene_source``,
