@@ -88,10 +88,15 @@ CASES = {
                        "explicit_adams": {"dt": 1e-5}, "tlismni_adams": {"dt": 1e-5},
                        "tlismni_hht": {"dt": 4.9e-7}},
                       1e-2, ("pin",)),
+    # the accuracy-bound variable steps need ~85000 (TS alpha) and ~110000 (TLISMNI/Adams
+    # Newton) steps for 10 s: budgets of minutes; the stiffness-bound functional TLISMNI/Adams
+    # and explicit Adams (h ~ 2e-5 and 4e-5 s) keep BUDGET and refuse
     "pendulum_10s": ("planar_pendulum.toml", ["materials.steel.young=2e7"], 10.0, 1.0,
-                     {"ts_alpha_adaptive": {}, "ts_alpha": {"dt": 1e-3, "rho_infinity": 1.0},
+                     {"ts_alpha_adaptive": {"max_steps": 200000},
+                      "ts_alpha": {"dt": 1e-3, "rho_infinity": 1.0},
                       "tlismni_hht_newton": {"dt": 1e-3, "alpha": 0.0},
-                      "tlismni_adams_newton": {}, "tlismni_adams": {"dt": 1e-5},
+                      "tlismni_adams_newton": {"max_steps": 200000},
+                      "tlismni_adams": {"dt": 1e-5},
                       "explicit_adams": {"dt": 1e-5}},
                      1e-3, ("pin", "no_secular_growth")),
     # 160 turns in 10 s: the fixed step needs 100000 steps (~2 ms each here) and TLISMNI/Adams
