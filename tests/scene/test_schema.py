@@ -117,6 +117,7 @@ def test_defaults_filled_in():
     assert (integ["newton_rtol"], integ["newton_atol"], integ["newton_max_it"]) == (1e-10, 1e-8, 25)
     assert integ["petsc_options"] == {}
     assert d["output"] == {"file": "results/mini.h5", "every": 1, "energy": False,
+                           "momentum": False,
                            "checkpoint_every": None, "checkpoint_file": None, "fields": None}
 
 
