@@ -133,8 +133,15 @@ for _law in ("neo_hookean", "mooney_rivlin"):
             "pendulum_moving_base.toml",
             [f"bodies.pendulum.material={_law}", f"materials.{_law}.form={_form}",
              f"materials.{_law}.k=1e9"], 1.0, 0.02,
-            {"ts_alpha": {"dt": 1e-5, "rho_infinity": 1.0}, "ts_alpha_adaptive": {"dt": 1e-6},
-             "tlismni_adams_newton": {"dt": 1e-6}, "tlismni_hht_newton": {"dt": 1e-5}},
+            # 1 s: the fixed steps need 100000 (~1 ms each here), the adaptive TS alpha ~53000
+            # (paper forms); TLISMNI/Adams Newton ~144000 (isochoric) and ~930000 (paper
+            # forms, whose volumetric vibration at C = I it resolves: about an hour here,
+            # it keeps BUDGET and refuses)
+            {"ts_alpha": {"dt": 1e-5, "rho_infinity": 1.0, "max_steps": 110000},
+             "ts_alpha_adaptive": {"dt": 1e-6, "max_steps": 200000},
+             "tlismni_adams_newton": {"dt": 1e-6, **({"max_steps": 200000}
+                                                     if _form == "isochoric" else {})},
+             "tlismni_hht_newton": {"dt": 1e-5, "max_steps": 110000}},
             5e-2, ("det_J",))
 
 
