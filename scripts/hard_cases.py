@@ -115,9 +115,10 @@ CASES = {
                   {"ts_alpha": {"dt": 1e-4, "max_steps": 2000},
                    "ts_alpha_adaptive": {"dt": 1e-5, "max_steps": 2000}},
                   5e-2, ()),
+    # the ramp's adaptive run needs ~2010 steps (it refused at t = 0.0998 s with 2000)
     "tire_ramp": ("tire_pressurization.toml", [], 0.1, 0.01,
                   {"ts_alpha": {"dt": 1e-4, "max_steps": 2000},
-                   "ts_alpha_adaptive": {"dt": 1e-5, "max_steps": 2000}},
+                   "ts_alpha_adaptive": {"dt": 1e-5, "max_steps": 3000}},
                   5e-2, ()),
     "elastica_k10": ("cantilever_static.toml", _elastica_sets(), 5.0, 5.0,
                      {"static": {"dt": 0.25}}, 1e-2, ("elastica",)),
