@@ -21,7 +21,8 @@ skips complete runs) with ``output.energy = true``, and is classified
   check not met): a defect.
 
 The methods' step budgets (``max_steps``) are set so that a method bounded by h ω_max ≲ 1 on a
-stiff case refuses within minutes instead of running for hours. ``--quick`` shortens every
+stiff case refuses within minutes instead of running for hours; an accuracy-bound method whose
+full horizon needs more steps than BUDGET but only minutes gets them in its case's entry. ``--quick`` shortens every
 horizon (QUICK_T_END). The last line of standard output is the JSON
 ``{case: {method: "ok" | "refused: ..." | "failed: ..."}}``; ``hard_cases.json`` in the output
 directory also holds every run's measured values. Exit status 1 if anything failed.
