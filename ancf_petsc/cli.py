@@ -182,23 +182,24 @@ def _read_restart(path, scene):
 
 def _restart_output(restart, output):
     """The checkpoint's (state, series, attributes) with the recorded series this run's output
-    keeps (energies and field times only if it records them), or why the checkpoint cannot
-    continue that output (it was written without it)."""
+    keeps (energies, momenta and field times only if it records them), or why the checkpoint
+    cannot continue that output (it was written without it: the earlier rows are not in it)."""
     state, series, attrs = restart
     rec = state["recorder"]
-    for key, part, off in (("energy", "energy", "output.energy = false"),
-                           ("fields", "fields", "no output.fields")):
-        if output.get(key) and part not in rec:
-            return (f"the checkpoint was written without output.{key} (its {part} history "
-                    f"before t = {attrs['t']:.6g} s is not in it): restart with {off}, or "
-                    "rerun from t = 0")
+    had = {"energy": "energy" in rec, "fields": "fields" in rec,
+           "momentum": any(k.startswith("momentum/") for k in series)}
+    offs = {"energy": "output.energy = false", "fields": "no output.fields",
+            "momentum": "output.momentum = false"}
+    for key, off in offs.items():
+        if output.get(key) and not had[key]:
+            return (f"the checkpoint was written without output.{key} (without {key} "
+                    f"history before t = {attrs['t']:.6g} s): restart with {off}, or rerun "
+                    "from t = 0")
     keep = {name: rows for name, rows in series.items()
-            if not (name.startswith("energy/") and not output.get("energy"))
-            and not (name.startswith("fields/") and not output.get("fields"))}
-    if not output.get("energy"):
-        rec.pop("energy", None)
-    if not output.get("fields"):
-        rec.pop("fields", None)
+            if not any(name.startswith(f"{key}/") and not output.get(key) for key in offs)}
+    for key in ("energy", "fields"):
+        if not output.get(key):
+            rec.pop(key, None)
     return state, keep, attrs
 
 
@@ -241,12 +242,15 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
         if fields:
             from .io.fields import FieldRecorder
             fields = FieldRecorder(model, fields["every"], stream, stop)
-        energy = None
+        energy = momentum = None
         if output["energy"]:
             from .energy import EnergyAccount
             energy = EnergyAccount(model)
+        if output["momentum"]:
+            from .momentum import MomentumAccount
+            momentum = MomentumAccount(model)
         rec = ProbeRecorder(model, output["every"], progress, stream, stop, memory=False,
-                            fields=fields or None, energy=energy)
+                            fields=fields or None, energy=energy, momentum=momentum)
         t_start = 0.0
         if restart is not None:
             state, series, attrs = restart
