@@ -3,36 +3,47 @@
 
     python scripts/work_precision.py --scene S [--set KEY=VALUE ...] [--methods M ...]
                                      [--t-end T] [--quick] [--jobs N] [--out-dir DIR]
+    python scripts/work_precision.py --study NAME [options]      # a published study
+    bash scripts/work_precision_all.sh [NAME ...]                # every published study
 
 Each method runs over a ladder of tolerances (variable-step methods) or steps (fixed-step
-methods) -- the table LADDERS below -- through ``ancf-petsc sweep`` (one process per run,
-``--jobs`` at a time, resumable: a rerun skips the complete runs). The CPU time is the run's
-``cpu_time_s`` (processor time of the integration, JIT compilation excluded: the machine may
-be shared).
+methods) -- the table LADDERS below; a study (``--study``, scripts/work_precision_studies.py)
+gives each method its own ladder -- through ``ancf-petsc sweep`` (one sweep per method, one
+process per run, ``--jobs`` at a time, resumable: a rerun skips the complete runs). The CPU
+time is the run's ``cpu_time_s`` (processor time of the integration, JIT compilation
+excluded: the machine may be shared). ``--max-steps`` gives every run a step budget: a run
+that exhausts it is listed as ``refused`` (not a failure).
 
 Reference. Fixed-step ts_alpha with ρ∞ = 1 (second order, no numerical damping) at
-``--ref-dt`` (default: the smallest ladder step / 16) and at twice that step; the difference
-of the two, ÷ 3 (Richardson, order 2), estimates the reference's own error, stored in the JSON
-with both solutions. The JSON also gives, per quantity, the smallest error any other method
-reaches (``agreement``: a second method agreeing with the reference to that level).
+``--ref-dt`` (default: the smallest ladder step / 16), at twice and at four times that step.
+The difference of the two finest, ÷ 3 (Richardson, order 2), estimates the reference's own
+error (``error_estimate``); the ratio of the differences gives the observed order
+(``observed_order``, 2 when the estimate is in its asymptotic range, not round-off). A second
+method (``--ref2 TABLE``, e.g. explicit Adams at tol 1e-12) is run once and its distance from
+the reference stored (``ref2``); ``agreement`` is the smallest error any ladder run reaches.
+A run's error at or below the reference's estimated error is not a measured error: it is
+flagged (``at_reference_accuracy``: the quantities) and drawn hollow.
 
 Errors at t_end, reported separately: ``tip`` (distance of the ``--tip`` probe's positions, the
-gross motion), ``transverse`` and ``axial`` (the ``midpoint_deformation`` probe, paper Fig. 19,
-if the scene has one: the deformation), and ``drift`` (largest distance of the ``--pin`` probe
-from its start over the run: the constraint drift, if the scene has that probe).
+gross motion), ``transverse`` and ``axial`` (the ``--mid`` probe, by default the scene's
+``midpoint_deformation`` probe, paper Fig. 19: the deformation), one quantity per ``--deform``
+probe (distance of its last rows), and ``drift`` (largest distance of the ``--pin`` probe, its
+``--pin-columns``, from its start over the run: the constraint drift).
 
 The paper's own settings are marked points: TLISMNI/Adams with its defaults η = 10, n_it = 5
 (tol 1e-6), TLISMNI/HHT with α = −0.3 (method labels ``tlismni_adams``, ``tlismni_hht``).
 
 Output in ``--out-dir`` (``--publish PATH`` also copies the diagram and JSON to PATH.png,
-PATH.json): ``sweep/`` and ``reference/`` (the runs), ``work_precision.png``
-(log–log, error on x, CPU on y, one curve per method, one panel per error quantity) and
-``work_precision.json``; the last line of standard output is the JSON
+PATH.json; a study publishes to docs/work_precision/NAME unless ``--no-publish``):
+``sweep/<method>/`` and ``reference/`` (the runs), ``work_precision.png`` (log–log, error on
+x, CPU on y, one curve per method, one panel per error quantity) and ``work_precision.json``;
+the last line of standard output is the JSON
 ``{"scene", "quantity", "reference", "runs": [{"method", "setting", "cpu_s", "error", "steps",
-"force_evaluations", "errors", "paper", ...}], "speedup_vs_explicit_adams": ...}``
-(``error`` is the tip error; ``speedup_vs_explicit_adams`` lists, for each explicit Adams run,
-the cheapest run of another method with an error at most as large and the CPU ratio).
-Exit status 1 if a run failed (it is listed with its reason and left out of the diagram).
+"force_evaluations", "errors", "paper", "at_reference_accuracy", ...}], "refused", "failed",
+"speedup_vs_explicit_adams": ...}`` (``error`` is the tip error; ``speedup_vs_explicit_adams``
+lists, for each explicit Adams run, the cheapest run of another method with a tip error at
+most as large and the CPU ratio). Exit status 1 if a run failed (it is listed with its reason
+and left out of the diagram).
 
 Examples::
 
@@ -40,24 +51,33 @@ Examples::
         --set materials.steel.young=2e11 --t-end 0.02 --quick
     python scripts/work_precision.py --scene examples/cantilever_dynamic.toml --t-end 0.03 \\
         --methods ts_alpha ts_alpha_adaptive --dts 1e-3 5e-4 2.5e-4 --tols 1e-4 1e-5 1e-6
+    python scripts/work_precision.py --study pendulum_2e9
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import pathlib
 import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from work_precision_studies import STUDIES  # noqa: E402
 
 LADDERS = {
     # label: (method, fixed keys, ladder key, paper point {key: value} or None)
     "ts_alpha": ("ts_alpha", {"rho_infinity": 0.54}, "dt", None),
+    "ts_alpha_rho1": ("ts_alpha", {"rho_infinity": 1.0}, "dt", None),
+    "ts_alpha_rho1_lag": ("ts_alpha", {"rho_infinity": 1.0, "jacobian_lag": 50}, "dt", None),
     "ts_alpha_adaptive": ("ts_alpha", {}, "tol", None),
     "tlismni_hht_newton": ("tlismni_hht", {"alpha": -0.3, "outer": "newton"}, "dt", None),
+    "tlismni_hht_newton_trapezoidal": ("tlismni_hht", {"alpha": 0.0, "outer": "newton"}, "dt",
+                                       None),
     "tlismni_adams_newton": ("tlismni_adams", {"outer": "newton", "order": 2,
                                                "error_components": "coordinates"}, "tol", None),
     "explicit_adams": ("explicit_adams", {"dt": 1e-5}, "tol", None),
@@ -82,19 +102,24 @@ def toml_table(keys: dict) -> str:
                            for k, v in keys.items()) + "}"
 
 
-def plan(methods, t_end, dts, tols, dts_functional, tols_explicit) -> list[dict]:
+def default_ladder(label, dts, tols, dts_functional, tols_explicit):
+    """The ladder of ``label`` when a study does not give one."""
+    if label == "tlismni_hht":
+        return dts_functional
+    if label == "explicit_adams":
+        return tols_explicit
+    return dts if LADDERS[label][2] == "dt" else tols
+
+
+def plan(methods, t_end, ladders: dict, max_steps=None) -> list[dict]:
     """One entry per run: label, setting (ladder key and value), integrator table."""
     runs = []
     for label in methods:
         method, fixed, key, paper = LADDERS[label]
-        if label == "tlismni_hht":
-            values = dts_functional
-        elif label == "explicit_adams":
-            values = tols_explicit
-        else:
-            values = dts if key == "dt" else tols
-        for v in values:
+        for v in ladders[label]:
             keys = {"method": method, "t_end": t_end, **fixed, key: v}
+            if max_steps:
+                keys["max_steps"] = int(max_steps)
             is_paper = paper is not None and all(keys.get(k) == pv for k, pv in paper.items())
             runs.append({"method": label, "setting": {key: v}, "paper": bool(is_paper),
                          "table": toml_table(keys)})
@@ -115,27 +140,45 @@ def sweep(scene, sets, tables, out, jobs) -> list[dict]:
         return json.load(f)["points"]
 
 
-def probe_names(scene, sets):
-    """(tip probe, midpoint_deformation probe or None, pin probe or None)."""
+def scene_probes(scene, sets) -> dict:
+    """{probe name: quantity} of the scene."""
     from ancf_petsc.scene import load_scene
 
-    probes = load_scene(scene, list(sets)).data["probes"]
-    mid = next((p["name"] for p in probes if p["quantity"] == "midpoint_deformation"), None)
-    names = {p["name"] for p in probes}
-    return names, mid
+    return {p["name"]: p["quantity"] for p in load_scene(scene, list(sets)).data["probes"]}
 
 
-def measures(path, tip, mid, pin) -> dict:
-    """End values (tip position, midpoint deformation) and the pin drift of one result."""
+def resolve_probes(probes: dict, tip, mid, pin, pin_columns, deform) -> dict:
+    """The probes of the error quantities; a name the scene lacks is a ValueError."""
+    for what, name in [("--tip", tip), ("--mid", mid), ("--pin", pin)] + [
+            ("--deform", d) for d in deform]:
+        if name and name not in probes:
+            raise ValueError(f"the scene has no probe {name!r} ({what}); its probes: "
+                             f"{', '.join(probes)}")
+    if mid is None:
+        mid = next((n for n, q in probes.items() if q == "midpoint_deformation"), None)
+    elif mid == "":
+        mid = None
+    return {"tip": tip, "mid": mid, "pin": pin or None, "pin_columns": pin_columns,
+            "deform": list(deform)}
+
+
+def measures(path, probes: dict) -> dict:
+    """End values (tip position, midpoint deformation, --deform probes) and the pin drift."""
     import h5py
     import numpy as np
 
     with h5py.File(path, "r") as f:
-        out = {"t": float(f["time"][-1]), "tip": [float(x) for x in f[f"probes/{tip}"][-1]]}
-        if mid:
-            out["midpoint"] = [float(x) for x in f[f"probes/{mid}"][-1][:2]]
-        if pin:
-            p = f[f"probes/{pin}"][:]
+        out = {"t": float(f["time"][-1]),
+               "tip": [float(x) for x in f[f"probes/{probes['tip']}"][-1]]}
+        if probes["mid"]:
+            out["midpoint"] = [float(x) for x in f[f"probes/{probes['mid']}"][-1][:2]]
+        for d in probes["deform"]:
+            out.setdefault("deform", {})[d] = [float(x) for x in
+                                               np.atleast_1d(f[f"probes/{d}"][-1])]
+        if probes["pin"]:
+            p = np.atleast_2d(f[f"probes/{probes['pin']}"][:].T).T
+            if probes["pin_columns"]:
+                p = p[:, list(probes["pin_columns"])]
             out["drift"] = float(np.sqrt(((p - p[0]) ** 2).sum(axis=1)).max())
         finite = all(np.isfinite(f[f"probes/{k}"][:]).all() for k in f["probes"])
     if not finite:
@@ -144,41 +187,58 @@ def measures(path, tip, mid, pin) -> dict:
 
 
 def errors(m: dict, ref: dict) -> dict:
-    import math
-
     e = {"tip": math.dist(m["tip"], ref["tip"])}
     if "midpoint" in m:
         e["transverse"] = abs(m["midpoint"][0] - ref["midpoint"][0])
         e["axial"] = abs(m["midpoint"][1] - ref["midpoint"][1])
+    for d, v in m.get("deform", {}).items():
+        e[d] = math.dist(v, ref["deform"][d])
     return e
 
 
-def reference(scene, sets, t_end, dt, out, jobs, names):
+def richardson(fine: dict, coarse: dict, coarser: dict) -> tuple[dict, dict]:
+    """(error estimate of ``fine`` at order 2, observed order) per quantity from three
+    solutions at h, 2h, 4h."""
+    d1, d2 = errors(coarse, fine), errors(coarser, coarse)
+    est = {k: v / 3.0 for k, v in d1.items()}
+    order = {k: (math.log2(d2[k] / d1[k]) if d1[k] > 0 and d2[k] > 0 else None) for k in d1}
+    return est, order
+
+
+def reference(scene, sets, t_end, dt, out, jobs, probes, ref2=None):
     tables = [toml_table({"method": "ts_alpha", "t_end": t_end, "dt": h, "rho_infinity": 1.0})
-              for h in (dt, 2 * dt)]
+              for h in (dt, 2 * dt, 4 * dt)]
+    if ref2:
+        tables.append(toml_table({**ref2, "t_end": t_end}))
     points = sweep(scene, sets, tables, out, jobs)
     if any(p["status"] != "complete" for p in points):
         raise SystemExit(f"work_precision: a reference run failed: {points}")
-    fine, coarse = (measures(p["result"], *names) for p in points)
-    est = {k: v / 3.0 for k, v in errors(coarse, fine).items()}
-    return {"method": "ts_alpha", "rho_infinity": 1.0, "dt": dt, **fine,
-            "coarse": {"dt": 2 * dt, **coarse}, "error_estimate": est,
-            "cpu_s": points[0]["summary"].get("cpu_time_s")}
+    fine, coarse, coarser, *second = (measures(p["result"], probes) for p in points)
+    est, order = richardson(fine, coarse, coarser)
+    ref = {"method": "ts_alpha", "rho_infinity": 1.0, "dt": dt, **fine,
+           "coarse": {"dt": 2 * dt, **coarse}, "coarser": {"dt": 4 * dt, **coarser},
+           "error_estimate": est, "observed_order": order,
+           "cpu_s": points[0]["summary"].get("cpu_time_s")}
+    if ref2:
+        ref["ref2"] = {"integrator": tables[-1], "distance": errors(second[0], fine),
+                       "cpu_s": points[-1]["summary"].get("cpu_time_s")}
+    return ref
 
 
 def speedups(runs) -> list[dict]:
     """For each explicit Adams run: the cheapest other run at least as accurate (tip)."""
     out = []
     for ea in (r for r in runs if r["method"] == "explicit_adams"):
+        row = {"explicit_adams": ea["setting"], "error": ea["error"], "cpu_s": ea["cpu_s"],
+               "at_reference_accuracy": "tip" in ea["at_reference_accuracy"]}
         better = [r for r in runs if r["method"] != "explicit_adams"
                   and r["error"] <= ea["error"]]
         if not better:
-            out.append({"explicit_adams": ea["setting"], "error": ea["error"], "fastest": None})
+            out.append({**row, "fastest": None})
             continue
         best = min(better, key=lambda r: r["cpu_s"])
-        out.append({"explicit_adams": ea["setting"], "error": ea["error"],
-                    "cpu_s": ea["cpu_s"], "fastest": best["method"],
-                    "fastest_setting": best["setting"], "fastest_cpu_s": best["cpu_s"],
+        out.append({**row, "fastest": best["method"], "fastest_setting": best["setting"],
+                    "fastest_error": best["error"], "fastest_cpu_s": best["cpu_s"],
                     "ratio": ea["cpu_s"] / best["cpu_s"]})
     return out
 
@@ -196,30 +256,40 @@ def plot(runs, quantities, path, title, ref_est):
             pts = [r for r in runs if r["method"] == label and r["errors"].get(q)]  # ladder order
             if not pts:
                 continue
-            line, = ax.loglog([r["errors"][q] for r in pts], [r["cpu_s"] for r in pts], "o-",
-                              label=label, ms=4)
+            line, = ax.loglog([r["errors"][q] for r in pts], [r["cpu_s"] for r in pts], "-",
+                              label=label)
+            c = line.get_color()
             for r in pts:
+                below = q in r["at_reference_accuracy"]
+                ax.loglog(r["errors"][q], r["cpu_s"], "o", ms=4, mec=c,
+                          mfc="none" if below else c)
                 if r["paper"]:
-                    ax.loglog(r["errors"][q], r["cpu_s"], "*", ms=14, mfc="none",
-                              mec=line.get_color(), mew=1.5)
+                    ax.loglog(r["errors"][q], r["cpu_s"], "*", ms=14, mfc="none", mec=c, mew=1.5)
         if ref_est.get(q):
             ax.axvline(ref_est[q], color="0.5", ls="--", lw=0.8)
             ax.text(ref_est[q], ax.get_ylim()[1], " reference's own error", fontsize=7,
                     color="0.4", va="top", rotation=90)
-        ax.set_xlabel(f"{q} error at t_end [m]")
+        ax.set_xlabel(f"{q} error at t_end")
         ax.set_ylabel("CPU time of the integration [s]")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].legend(fontsize=8, title="(star: the paper's setting)", title_fontsize=7)
+    axes[0][0].legend(fontsize=7, title="star: the paper's setting; hollow: at/below the "
+                      "reference's accuracy", title_fontsize=6)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def main(argv=None) -> int:
+def arguments(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scene", required=True)
+    p.add_argument("--scene", help="scene file (or --study)")
+    p.add_argument("--study", choices=list(STUDIES),
+                   help="a published study (scripts/work_precision_studies.py): its scene, "
+                        "sets, horizon, methods, ladders, reference and probes; the options "
+                        "given here override them")
+    p.add_argument("--list-studies", action="store_true", help="print the study names")
+    p.add_argument("--no-publish", action="store_true", help="a study: do not publish")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--methods", nargs="+", choices=list(LADDERS))
     p.add_argument("--t-end", type=float, default=None, help="default: the scene's t_end")
@@ -227,89 +297,184 @@ def main(argv=None) -> int:
                    help=f"{len(QUICK_METHODS)} methods x 3 settings (CI-sized)")
     p.add_argument("--dts", nargs="+", type=float, help="fixed-step ladder")
     p.add_argument("--tols", nargs="+", type=float, help="tolerance ladder")
-    p.add_argument("--dts-functional", nargs="+", type=float, default=list(DTS_FUNCTIONAL),
-                   help="steps of the paper's TLISMNI/HHT (functional outer loop)")
-    p.add_argument("--tols-explicit", nargs="+", type=float, default=list(TOLS_EXPLICIT))
+    p.add_argument("--dts-functional", nargs="+", type=float,
+                   help="steps of the paper's TLISMNI/HHT (functional outer loop; default "
+                        f"{' '.join(map(str, DTS_FUNCTIONAL))})")
+    p.add_argument("--tols-explicit", nargs="+", type=float,
+                   help=f"explicit Adams' tolerances (default "
+                        f"{' '.join(map(str, TOLS_EXPLICIT))})")
+    p.add_argument("--ladder", action="append", default=[], metavar="METHOD=V1,V2,...",
+                   help="the ladder of one method (overrides the others)")
+    p.add_argument("--max-steps", type=int, help="step budget of every run (refused beyond)")
     p.add_argument("--ref-dt", type=float, help="reference step (default: smallest dt / 16)")
-    p.add_argument("--tip", default="tip", help="probe of the gross motion (default tip)")
-    p.add_argument("--pin", default="pin", help="probe of the constraint drift (default pin)")
+    p.add_argument("--ref2", metavar="TABLE",
+                   help="second reference method, an integrator table without t_end, e.g. "
+                        "'{method=\"explicit_adams\", tol=1e-12}'")
+    p.add_argument("--tip", default=None, help="probe of the gross motion (default tip)")
+    p.add_argument("--mid", default=None,
+                   help="midpoint_deformation probe (default: the scene's first; '' none)")
+    p.add_argument("--deform", action="append", default=None, metavar="PROBE",
+                   help="a further deformation probe (error: distance of its last rows)")
+    p.add_argument("--pin", default=None, help="probe of the constraint drift (default pin)")
+    p.add_argument("--pin-columns", nargs="+", type=int, default=None,
+                   help="columns of the --pin probe in the drift (default all)")
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--out-dir", default=None, help="default results/work_precision/<scene>")
     p.add_argument("--publish", metavar="PATH",
                    help="also copy the diagram and the JSON to PATH.png and PATH.json")
-    args = p.parse_args(argv)
+    return p, p.parse_args(argv)
 
-    scene = pathlib.Path(args.scene).resolve()
-    from ancf_petsc.scene import SceneError, load_scene
-    try:
-        data = load_scene(scene, args.sets).data
-    except (SceneError, FileNotFoundError) as exc:
-        print(f"work_precision: {exc}", file=sys.stderr)
-        return 2
-    t_end = args.t_end or data["integrator"]["t_end"]
-    methods = args.methods or (QUICK_METHODS if args.quick else list(LADDERS))
+
+def settings(args) -> dict:
+    """The study's settings with the command line's on top (``--study`` or ``--scene``)."""
+    st = dict(STUDIES[args.study]) if args.study else {}
+    cfg = {"scene": args.scene or st.get("scene"), "sets": st.get("sets", []) + args.sets,
+           "t_end": args.t_end or st.get("t_end"), "ref_dt": args.ref_dt or st.get("ref_dt"),
+           "max_steps": args.max_steps or st.get("max_steps"),
+           "tip": args.tip or st.get("tip", "tip"),
+           "mid": args.mid if args.mid is not None else st.get("mid"),
+           "pin": args.pin if args.pin is not None else st.get("pin", "pin"),
+           "pin_columns": args.pin_columns or st.get("pin_columns"),
+           "deform": args.deform if args.deform is not None else st.get("deform", []),
+           "omitted": st.get("omitted", {}), "section": st.get("section")}
+    ref2 = st.get("ref2")
+    if args.ref2:
+        import tomllib
+        ref2 = tomllib.loads("t = " + args.ref2)["t"]
+    cfg["ref2"] = ref2
+    ladders = dict(st.get("ladders", {}))
+    given = set()
+    for item in args.ladder:
+        label, _, values = item.partition("=")
+        if label not in LADDERS:
+            raise ValueError(f"--ladder {item!r}: unknown method {label!r}")
+        ladders[label] = [float(v) for v in values.split(",")]
+        given.add(label)
+    methods = args.methods or (list(ladders) if args.study else None) or (
+        list(QUICK_METHODS) if args.quick else list(LADDERS))
     dts = args.dts or (QUICK_DTS if args.quick else DTS)
     tols = args.tols or (QUICK_TOLS if args.quick else TOLS)
-    names, mid = probe_names(scene, args.sets)
-    if args.tip not in names:
-        print(f"work_precision: the scene has no probe {args.tip!r} (--tip)", file=sys.stderr)
-        return 2
-    probes = (args.tip, mid, args.pin if args.pin in names else None)
-    out = pathlib.Path(args.out_dir or ROOT / "results" / "work_precision" / data["scene"]["name"])
-    out.mkdir(parents=True, exist_ok=True)
-    ref_dt = args.ref_dt or min(dts) / 16
+    for label in methods:
+        if label in given:
+            continue
+        cli = {"tlismni_hht": args.dts_functional, "explicit_adams": args.tols_explicit}.get(
+            label, args.dts if LADDERS[label][2] == "dt" else args.tols)
+        if cli:
+            ladders[label] = list(cli)
+        elif label not in ladders:
+            ladders[label] = list(default_ladder(label, dts, tols, DTS_FUNCTIONAL,
+                                                 TOLS_EXPLICIT))
+    cfg["methods"], cfg["ladders"] = methods, {k: ladders[k] for k in methods}
+    if not cfg["ref_dt"]:
+        steps = [v for k in methods if LADDERS[k][2] == "dt" and k != "tlismni_hht"
+                 for v in ladders[k]]
+        cfg["ref_dt"] = min(steps or dts) / 16
+    if args.study and not args.publish and not args.no_publish:
+        cfg["publish"] = str(ROOT / "docs" / "work_precision" / args.study)
+    else:
+        cfg["publish"] = args.publish
+    return cfg
 
-    print(f"work_precision: reference (ts_alpha, rho_inf = 1, dt = {ref_dt:g} and "
-          f"{2 * ref_dt:g}) ...", file=sys.stderr, flush=True)
-    ref = reference(scene, args.sets, t_end, ref_dt, out / "reference", args.jobs, probes)
-    todo = plan(methods, t_end, dts, tols, args.dts_functional, args.tols_explicit)
+
+def is_budget(reason: str) -> bool:
+    return "step budget" in (reason or "")
+
+
+def main(argv=None) -> int:
+    parser, args = arguments(argv)
+    if args.list_studies:
+        print("\n".join(STUDIES))
+        return 0
+    if not (args.scene or args.study):
+        parser.error("give --scene or --study")
+    from ancf_petsc.scene import SceneError, load_scene
+    try:
+        cfg = settings(args)
+        scene = pathlib.Path(cfg["scene"])
+        scene = (scene if scene.is_absolute() else ROOT / scene if args.study
+                 else scene.resolve())
+        data = load_scene(scene, cfg["sets"]).data
+        names = scene_probes(scene, cfg["sets"])
+        pin = None if cfg["pin"] == "pin" and "pin" not in names else cfg["pin"]  # default
+        probes = resolve_probes(names, cfg["tip"], cfg["mid"], pin, cfg["pin_columns"],
+                                cfg["deform"])
+    except (SceneError, FileNotFoundError, ValueError) as exc:
+        print(f"work_precision: {exc}", file=sys.stderr)
+        return 2
+    t_end = cfg["t_end"] or data["integrator"]["t_end"]
+    methods, sets = cfg["methods"], cfg["sets"]
+    name = args.study or data["scene"]["name"]
+    out = pathlib.Path(args.out_dir or ROOT / "results" / "work_precision" / name)
+    out.mkdir(parents=True, exist_ok=True)
+    ref_dt = cfg["ref_dt"]
+
+    print(f"work_precision: reference (ts_alpha, rho_inf = 1, dt = {ref_dt:g}, 2 dt, 4 dt"
+          f"{'; ' + toml_table(cfg['ref2']) if cfg['ref2'] else ''}) ...", file=sys.stderr,
+          flush=True)
+    ref = reference(scene, sets, t_end, ref_dt, out / "reference", args.jobs, probes,
+                    cfg["ref2"])
+    todo = plan(methods, t_end, cfg["ladders"], cfg["max_steps"])
     print(f"work_precision: {len(todo)} runs ({len(methods)} methods) ...", file=sys.stderr,
           flush=True)
-    points = sweep(scene, args.sets, [r["table"] for r in todo], out / "sweep", args.jobs)
-    runs, failed = [], []
+    points = []
+    for label in methods:
+        tables = [r["table"] for r in todo if r["method"] == label]
+        points += sweep(scene, sets, tables, out / "sweep" / label, args.jobs)
+    runs, refused, failed = [], [], []
+    est = ref["error_estimate"]
     for r, pt in zip(todo, points):
         s = pt["summary"]
         row = {"method": r["method"], "setting": r["setting"], "paper": r["paper"],
                "integrator": r["table"]}
         if pt["status"] != "complete":
-            failed.append({**row, "reason": s.get("reason") or pt.get("reason", "")})
+            reason = s.get("reason") or pt.get("reason", "")
+            (refused if is_budget(reason) else failed).append({**row, "reason": reason})
             continue
         try:
-            m = measures(pt["result"], *probes)
+            m = measures(pt["result"], probes)
         except ValueError as exc:
             failed.append({**row, "reason": str(exc)})
             continue
         e = errors(m, ref)
         runs.append({**row, "cpu_s": s["cpu_time_s"], "wall_s": s["wall_time_s"],
                      "error": e["tip"], "errors": e, "drift": m.get("drift"),
+                     "at_reference_accuracy": [q for q, v in e.items() if v <= est[q]],
                      "steps": s["steps_accepted"], "steps_rejected": s["steps_rejected"],
                      "force_evaluations": s["force_evaluations"],
                      "jacobian_evaluations": s.get("jacobian_evaluations")})
-    agreement = {q: min((r["errors"][q] for r in runs if q in r["errors"]), default=None)
-                 for q in ref["error_estimate"]}
-    ref["agreement"] = agreement
-    quantities = [q for q in ("tip", "transverse", "axial") if q in ref["error_estimate"]]
-    title = (f"{data['scene']['name']} {' '.join(args.sets)}, t_end = {t_end:g} s "
+    ref["agreement"] = {q: min((r["errors"][q] for r in runs if q in r["errors"]), default=None)
+                        for q in est}
+    quantities = list(est)
+    title = (f"{name}: {data['scene']['name']} {' '.join(sets)}, t_end = {t_end:g} s "
              f"(CPU: processor time of the integration)")
     if runs:
-        plot(runs, quantities, out / "work_precision.png", title, ref["error_estimate"])
-    doc = {"scene": data["scene"]["name"], "scene_file": str(scene), "sets": args.sets,
-           "t_end": t_end, "quantity": "tip", "quantities": quantities, "reference": ref,
-           "runs": runs, "failed": failed, "speedup_vs_explicit_adams": speedups(runs),
+        plot(runs, quantities, out / "work_precision.png", title, est)
+    doc = {"scene": data["scene"]["name"], "study": args.study, "section": cfg["section"],
+           "scene_file": str(scene.relative_to(ROOT) if scene.is_relative_to(ROOT) else scene),
+           "sets": sets, "t_end": t_end, "quantity": "tip", "quantities": quantities,
+           "probes": probes, "ladders": cfg["ladders"], "omitted": cfg["omitted"],
+           "reference": ref, "runs": runs, "refused": refused, "failed": failed,
+           "speedup_vs_explicit_adams": speedups(runs),
+           "cpu_s_total": sum(r["cpu_s"] for r in runs) + sum(
+               (ref.get("cpu_s") or 0) * f for f in (1.0, 0.5, 0.25)),
            "diagram": str(out / "work_precision.png")}
     (out / "work_precision.json").write_text(json.dumps(doc, indent=1))
-    if args.publish:
+    if cfg["publish"]:
         import shutil
-        pub = pathlib.Path(args.publish)
+        pub = pathlib.Path(cfg["publish"])
         pub.parent.mkdir(parents=True, exist_ok=True)
         if runs:
             shutil.copyfile(out / "work_precision.png", pub.with_suffix(".png"))
         pub.with_suffix(".json").write_text(json.dumps(doc, indent=1))
     for r in runs:
-        print(f"{r['method']:22s} {json.dumps(r['setting']):18s} cpu {r['cpu_s']:9.3f} s  "
-              f"tip {r['errors']['tip']:.3e} m  steps {r['steps']}", file=sys.stderr)
+        flag = " (at/below reference accuracy)" if "tip" in r["at_reference_accuracy"] else ""
+        print(f"{r['method']:30s} {json.dumps(r['setting']):18s} cpu {r['cpu_s']:9.3f} s  "
+              f"tip {r['errors']['tip']:.3e}{flag}  steps {r['steps']}", file=sys.stderr)
+    for r in refused:
+        print(f"{r['method']:30s} {json.dumps(r['setting']):18s} REFUSED: {r['reason']}",
+              file=sys.stderr)
     for r in failed:
-        print(f"{r['method']:22s} {json.dumps(r['setting']):18s} FAILED: {r['reason']}",
+        print(f"{r['method']:30s} {json.dumps(r['setting']):18s} FAILED: {r['reason']}",
               file=sys.stderr)
     print(json.dumps(doc), flush=True)
     return 1 if failed else 0
