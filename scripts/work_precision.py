@@ -19,10 +19,12 @@ Reference. Fixed-step ts_alpha with ρ∞ = 1 (second order, no numerical dampin
 The difference of the two finest, ÷ 3 (Richardson, order 2), estimates the reference's own
 error (``error_estimate``); the ratio of the differences gives the observed order
 (``observed_order``, 2 when the estimate is in its asymptotic range, not round-off). A second
-method (``--ref2 TABLE``, e.g. explicit Adams at tol 1e-12) is run once and its distance from
+method (``--ref2 TABLE``, e.g. explicit Adams at tol 1e-10) is run once and its distance from
 the reference stored (``ref2``); ``agreement`` is the smallest error any ladder run reaches.
-A run's error at or below the reference's estimated error is not a measured error: it is
-flagged (``at_reference_accuracy``: the quantities) and drawn hollow.
+The reference's ``accuracy`` per quantity is the larger of the Richardson estimate and the
+second method's distance (the dashed line of the diagram): a run's error at or below it is
+not a measured error, it is flagged (``at_reference_accuracy``: the quantities) and drawn
+hollow.
 
 Errors at t_end, reported separately: ``tip`` (distance of the ``--tip`` probe's positions, the
 gross motion), ``transverse`` and ``axial`` (the ``--mid`` probe, by default the scene's
@@ -219,9 +221,12 @@ def reference(scene, sets, t_end, dt, out, jobs, probes, ref2=None):
            "coarse": {"dt": 2 * dt, **coarse}, "coarser": {"dt": 4 * dt, **coarser},
            "error_estimate": est, "observed_order": order,
            "cpu_s": points[0]["summary"].get("cpu_time_s")}
+    ref["accuracy"] = dict(est)
     if ref2:
-        ref["ref2"] = {"integrator": tables[-1], "distance": errors(second[0], fine),
+        dist = errors(second[0], fine)
+        ref["ref2"] = {"integrator": tables[-1], "distance": dist,
                        "cpu_s": points[-1]["summary"].get("cpu_time_s")}
+        ref["accuracy"] = {q: max(est[q], dist[q]) for q in est}
     return ref
 
 
@@ -267,7 +272,7 @@ def plot(runs, quantities, path, title, ref_est):
                     ax.loglog(r["errors"][q], r["cpu_s"], "*", ms=14, mfc="none", mec=c, mew=1.5)
         if ref_est.get(q):
             ax.axvline(ref_est[q], color="0.5", ls="--", lw=0.8)
-            ax.text(ref_est[q], ax.get_ylim()[1], " reference's own error", fontsize=7,
+            ax.text(ref_est[q], ax.get_ylim()[1], " reference's accuracy", fontsize=7,
                     color="0.4", va="top", rotation=90)
         ax.set_xlabel(f"{q} error at t_end")
         ax.set_ylabel("CPU time of the integration [s]")
@@ -309,7 +314,7 @@ def arguments(argv):
     p.add_argument("--ref-dt", type=float, help="reference step (default: smallest dt / 16)")
     p.add_argument("--ref2", metavar="TABLE",
                    help="second reference method, an integrator table without t_end, e.g. "
-                        "'{method=\"explicit_adams\", tol=1e-12}'")
+                        "'{method=\"explicit_adams\", tol=1e-10}'")
     p.add_argument("--tip", default=None, help="probe of the gross motion (default tip)")
     p.add_argument("--mid", default=None,
                    help="midpoint_deformation probe (default: the scene's first; '' none)")
@@ -421,7 +426,7 @@ def main(argv=None) -> int:
         tables = [r["table"] for r in todo if r["method"] == label]
         points += sweep(scene, sets, tables, out / "sweep" / label, args.jobs)
     runs, refused, failed = [], [], []
-    est = ref["error_estimate"]
+    est = ref["accuracy"]
     for r, pt in zip(todo, points):
         s = pt["summary"]
         row = {"method": r["method"], "setting": r["setting"], "paper": r["paper"],

@@ -30,7 +30,9 @@ def report(doc) -> str:
         + "; observed order " + ", ".join(f"{q} {g(v, 3)}" for q, v in
                                           ref["observed_order"].items())
         + (f"; {r2['integrator']} differs by " + ", ".join(
-            f"{q} {g(v)}" for q, v in r2["distance"].items()) if r2 else "") + ".")
+            f"{q} {g(v)}" for q, v in r2["distance"].items()) if r2 else "")
+        + "; accuracy (the larger) " + ", ".join(
+            f"{q} {g(v)}" for q, v in ref.get("accuracy", est).items()) + ".")
     lines += ["", "| method | setting | " + " | ".join(f"{q} error" for q in doc["quantities"])
               + " | CPU [s] | steps |", "|---" * (4 + len(doc["quantities"])) + "|"]
     for label in dict.fromkeys(r["method"] for r in doc["runs"]):

@@ -42,8 +42,10 @@ STUDIES = {
             "tlismni_adams": [1e-6],
             "tlismni_hht": [4.9e-7],
         },
-        "ref_dt": 6.25e-6 / 128,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-5},
+        # 9.8e-8 s: at 4.9e-8 s (409 600 steps) the solution moved 8.5e-11 m away from both
+        # 9.8e-8 and explicit Adams (accumulated round-off and Newton tolerance)
+        "ref_dt": 6.25e-6 / 64,
+        "ref2": {"method": "explicit_adams", "tol": 1e-9, "dt": 1e-5},
         "omitted": {
             "tlismni_adams": "one point (tol 1e-6, the paper's): bounded by h omega_max, "
                              "it costs about the same at every tolerance (67 s here)",
@@ -66,7 +68,7 @@ STUDIES = {
             "tlismni_hht": [4.9e-6, 2.5e-6, 1.25e-6],
         },
         "ref_dt": 1.25e-6 / 8,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-5},
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-5},
     },
     # --------------------------------------------------------------- §8.4 pendulum, E = 2e7
     # omega_max = 1.02e4 rad/s
@@ -82,8 +84,8 @@ STUDIES = {
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_hht": [4.9e-5, 2.5e-5, 1.25e-5],
         },
-        "ref_dt": 1.25e-5 / 8,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-5},
+        "ref_dt": 1.25e-5 / 4,
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-5},
     },
     # --------------------------------------------------------------- §8.1 cantilever
     # 10 beam3d elements, tip force ramped over 0.01 s; explicit Adams' step ~2.2e-6 s
@@ -101,7 +103,7 @@ STUDIES = {
             "tlismni_hht": [5e-7, 2.5e-7],
         },
         "ref_dt": 5e-7, "max_steps": 200000,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-6},
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
     },
     "cantilever_damped": {
         "section": "8.1", "scene": "examples/cantilever_damped.toml", "sets": [],
@@ -117,7 +119,7 @@ STUDIES = {
             "tlismni_hht": [2.5e-7],
         },
         "ref_dt": 5e-7, "max_steps": 200000,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-6},
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
     },
     # --------------------------------------------------------------- §5.2 rod
     # one beam3d element (E = 5e6) and a 1 kg mass: omega = 70.7 rad/s, period 0.089 s
@@ -135,7 +137,7 @@ STUDIES = {
             "tlismni_hht": [4e-6, 2e-6],
         },
         "ref_dt": 2.5e-4 / 32,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-6},
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
     },
     # --------------------------------------------------------------- §8.2 moving-base pendulum
     # 4 beam3d elements of rubber (neo-Hookean, paper form, k = 1e9), prescribed base motion;
@@ -155,7 +157,7 @@ STUDIES = {
             "tlismni_hht": [2e-7],
         },
         "ref_dt": 2.5e-6 / 8,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-6},
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
         "omitted": {
             "tlismni_adams": "one point (tol 1e-6, the paper's): 35 000 steps in 0.01 s, "
                              "bounded by h omega_max at every tolerance",
@@ -177,7 +179,7 @@ STUDIES = {
             "tlismni_hht": [4e-5, 2e-5, 1e-5],
         },
         "ref_dt": 6.25e-5 / 16,
-        "ref2": {"method": "explicit_adams", "tol": 1e-12, "dt": 1e-6},
+        "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
     },
     # --------------------------------------------------------------- §8.3 tire
     # 24 plate elements, ~0.08 s per implicit step here; explicit Adams' step ~5e-6 s
