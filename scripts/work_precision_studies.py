@@ -100,9 +100,9 @@ STUDIES = {
             "tlismni_adams_newton": [1e-5, 1e-7, 1e-9],
             "explicit_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
-            "tlismni_hht": [5e-7, 2.5e-7],
+            "tlismni_hht": [5e-7],
         },
-        "ref_dt": 5e-7, "max_steps": 200000,
+        "ref_dt": 1e-6, "max_steps": 200000,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
     },
     "cantilever_damped": {
@@ -118,7 +118,7 @@ STUDIES = {
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_hht": [2.5e-7],
         },
-        "ref_dt": 5e-7, "max_steps": 200000,
+        "ref_dt": 1e-6, "max_steps": 200000,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
     },
     # --------------------------------------------------------------- §5.2 rod
@@ -156,7 +156,7 @@ STUDIES = {
             "tlismni_adams": [1e-6],
             "tlismni_hht": [2e-7],
         },
-        "ref_dt": 2.5e-6 / 8,
+        "ref_dt": 2.5e-6 / 4,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
         "omitted": {
             "tlismni_adams": "one point (tol 1e-6, the paper's): 35 000 steps in 0.01 s, "
@@ -194,7 +194,7 @@ STUDIES = {
             "explicit_adams": [1e-4, 1e-6],
             "tlismni_adams": [1e-6],
         },
-        "ref_dt": 5e-5 / 16,
+        "ref_dt": 5e-5 / 8,
         "omitted": {
             "tlismni_adams": "one point (tol 1e-6, the paper's): ~0.15 s per step here and "
                              "a step ~4e-6 s bounded by h omega_max",
