@@ -67,7 +67,10 @@ STUDIES = {
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_hht": [4.9e-6, 2.5e-6, 1.25e-6],
         },
-        "ref_dt": 1.25e-6 / 8,
+        # 3.1e-7 s: at 1.56e-7 s (320 000 steps) TS alpha ends 3.8e-10 m away from explicit
+        # Adams (tol 1e-8, 1e-10), TLISMNI/Adams (tol 1e-8) and itself at 3.1e-7 s, which
+        # agree to 1e-11 m
+        "ref_dt": 3.125e-7,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-5},
     },
     # --------------------------------------------------------------- §8.4 pendulum, E = 2e7
@@ -82,9 +85,9 @@ STUDIES = {
             "tlismni_adams_newton": [1e-5, 1e-7, 1e-9],
             "explicit_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
-            "tlismni_hht": [4.9e-5, 2.5e-5, 1.25e-5],
+            "tlismni_hht": [4.9e-5, 2.5e-5],
         },
-        "ref_dt": 1.25e-5 / 4,
+        "ref_dt": 6.25e-6,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-5},
     },
     # --------------------------------------------------------------- §8.1 cantilever
