@@ -22,9 +22,9 @@ error (``error_estimate``); the ratio of the differences gives the observed orde
 method (``--ref2 TABLE``, e.g. explicit Adams at tol 1e-10) is run once and its distance from
 the reference stored (``ref2``); ``agreement`` is the smallest error any ladder run reaches.
 The reference's ``accuracy`` per quantity is the larger of the Richardson estimate and the
-second method's distance (the dashed line of the diagram): a run's error at or below it is
-not a measured error, it is flagged (``at_reference_accuracy``: the quantities) and drawn
-hollow.
+second method's distance (the dashed line of the diagram): a run's error within twice it
+(``AT_REFERENCE``) is not a measured error (the true error is anywhere from 0 to 3 times
+it), it is flagged (``at_reference_accuracy``: the quantities) and drawn hollow.
 
 Errors at t_end, reported separately: ``tip`` (distance of the ``--tip`` probe's positions, the
 gross motion), ``transverse`` and ``axial`` (the ``--mid`` probe, by default the scene's
@@ -91,6 +91,8 @@ are the paper's; their steps are bounded by h ω_max ≲ 1, so their ladders are
 functional steps (default: for the §8.4 pendulum at 2e11, ω_max = 2π·162 kHz)."""
 QUICK_METHODS = ("ts_alpha", "ts_alpha_adaptive", "tlismni_hht_newton", "tlismni_adams_newton",
                  "explicit_adams")
+AT_REFERENCE = 2.0
+"""An error within this factor of the reference's accuracy is not a measurement (flagged)."""
 DTS = (1e-3, 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 QUICK_DTS = (1e-4, 2.5e-5, 6.25e-6)
 TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
@@ -254,19 +256,21 @@ def plot(runs, quantities, path, title, ref_est):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(quantities), figsize=(5.2 * len(quantities), 4.3),
+    fig, axes = plt.subplots(1, len(quantities), figsize=(5.2 * len(quantities) + 1.9, 4.3),
                              squeeze=False)
     for ax, q in zip(axes[0], quantities):
         for label in LADDERS:
             pts = [r for r in runs if r["method"] == label and r["errors"].get(q)]  # ladder order
             if not pts:
                 continue
-            line, = ax.loglog([r["errors"][q] for r in pts], [r["cpu_s"] for r in pts], "-",
-                              label=label)
-            c = line.get_color()
+            i = list(LADDERS).index(label)
+            c, mk = plt.cm.tab10(i % 10), "osD^v<>ph*"[i % 10]
+            ax.loglog([r["errors"][q] for r in pts], [r["cpu_s"] for r in pts],
+                      "--" if label.startswith(("ts_alpha_rho1", "tlismni_hht_newton_t")) else "-",
+                      color=c, label=label)
             for r in pts:
                 below = q in r["at_reference_accuracy"]
-                ax.loglog(r["errors"][q], r["cpu_s"], "o", ms=4, mec=c,
+                ax.loglog(r["errors"][q], r["cpu_s"], mk, ms=4.5, mec=c,
                           mfc="none" if below else c)
                 if r["paper"]:
                     ax.loglog(r["errors"][q], r["cpu_s"], "*", ms=14, mfc="none", mec=c, mew=1.5)
@@ -277,10 +281,11 @@ def plot(runs, quantities, path, title, ref_est):
         ax.set_xlabel(f"{q} error at t_end")
         ax.set_ylabel("CPU time of the integration [s]")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].legend(fontsize=7, title="star: the paper's setting; hollow: at/below the "
-                      "reference's accuracy", title_fontsize=6)
+    fig.legend(*axes[0][0].get_legend_handles_labels(), loc="center right", fontsize=7,
+               title="star: the paper's setting\nhollow: within 2x the\nreference's accuracy",
+               title_fontsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1 - 1.9 / (5.2 * len(quantities) + 1.9), 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -443,7 +448,8 @@ def main(argv=None) -> int:
         e = errors(m, ref)
         runs.append({**row, "cpu_s": s["cpu_time_s"], "wall_s": s["wall_time_s"],
                      "error": e["tip"], "errors": e, "drift": m.get("drift"),
-                     "at_reference_accuracy": [q for q, v in e.items() if v <= est[q]],
+                     "at_reference_accuracy": [q for q, v in e.items()
+                                               if v <= AT_REFERENCE * est[q]],
                      "steps": s["steps_accepted"], "steps_rejected": s["steps_rejected"],
                      "force_evaluations": s["force_evaluations"],
                      "jacobian_evaluations": s.get("jacobian_evaluations")})

@@ -4,9 +4,10 @@
     python scripts/work_precision_report.py docs/work_precision/pendulum_2e11.json [...]
 
 Per study: the reference (step, Richardson error estimate and observed order, the second
-method's distance), one row per method (its ladder: errors of each quantity, CPU, steps; an
-error at or below the reference's estimate is written "≤ref"), the refused runs and the
-explicit-Adams speedups (``speedup_vs_explicit_adams``).
+method's distance, the accuracy: the larger of the two), one row per method (its ladder:
+errors of each quantity, CPU, steps; an error within twice the reference's accuracy is
+written "≤ref", it is not a measurement), the refused runs and the explicit-Adams speedups
+(``speedup_vs_explicit_adams``).
 """
 
 import json
