@@ -141,7 +141,14 @@ def sweep(scene, sets, tables, out, jobs) -> list[dict]:
     if res.returncode == 2:
         raise SystemExit(f"work_precision: the sweep refused its input (exit 2): {cmd}")
     with open(os.path.join(out, "summary.json")) as f:
-        return json.load(f)["points"]
+        points = json.load(f)["points"]
+    for pt in points:              # the wall time of the run's process (its sweep record)
+        try:
+            with open(os.path.join(out, "points", f"p{pt['index']:04d}.json")) as f:
+                pt["elapsed_s"] = json.load(f).get("elapsed_s")
+        except (OSError, ValueError):
+            pt["elapsed_s"] = None
+    return points
 
 
 def scene_probes(scene, sets) -> dict:
@@ -220,6 +227,8 @@ def reference(scene, sets, t_end, dt, out, jobs, probes, ref2=None):
     fine, coarse, coarser, *second = (measures(p["result"], probes) for p in points)
     est, order = richardson(fine, coarse, coarser)
     ref = {"method": "ts_alpha", "rho_infinity": 1.0, "dt": dt, **fine,
+           "elapsed_s": sum(p.get("elapsed_s") or 0.0 for p in points),
+           "cpu_s_all": sum(p["summary"].get("cpu_time_s") or 0.0 for p in points),
            "coarse": {"dt": 2 * dt, **coarse}, "coarser": {"dt": 4 * dt, **coarser},
            "error_estimate": est, "observed_order": order,
            "cpu_s": points[0]["summary"].get("cpu_time_s")}
@@ -447,6 +456,7 @@ def main(argv=None) -> int:
             continue
         e = errors(m, ref)
         runs.append({**row, "cpu_s": s["cpu_time_s"], "wall_s": s["wall_time_s"],
+                     "elapsed_s": pt.get("elapsed_s"),
                      "error": e["tip"], "errors": e, "drift": m.get("drift"),
                      "at_reference_accuracy": [q for q, v in e.items()
                                                if v <= AT_REFERENCE * est[q]],
@@ -466,8 +476,9 @@ def main(argv=None) -> int:
            "probes": probes, "ladders": cfg["ladders"], "omitted": cfg["omitted"],
            "reference": ref, "runs": runs, "refused": refused, "failed": failed,
            "speedup_vs_explicit_adams": speedups(runs),
-           "cpu_s_total": sum(r["cpu_s"] for r in runs) + sum(
-               (ref.get("cpu_s") or 0) * f for f in (1.0, 0.5, 0.25)),
+           "cpu_s_total": sum(r["cpu_s"] for r in runs) + ref["cpu_s_all"],
+           "elapsed_s_total": ref["elapsed_s"] + sum(pt.get("elapsed_s") or 0.0
+                                                     for pt in points),
            "diagram": str(out / "work_precision.png")}
     (out / "work_precision.json").write_text(json.dumps(doc, indent=1))
     if cfg["publish"]:

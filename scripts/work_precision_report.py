@@ -23,7 +23,7 @@ def report(doc) -> str:
     est = ref["error_estimate"]
     lines = [f"**{doc.get('study') or doc['scene']}** (§{doc.get('section')}, "
              f"`{doc['scene_file']}` {' '.join(doc['sets'])}, t_end = {doc['t_end']:g} s; "
-             f"CPU total {doc.get('cpu_s_total', 0):.0f} s)", ""]
+             f"CPU total {doc.get('cpu_s_total', 0):.0f} s, processes' wall time {doc.get('elapsed_s_total', 0):.0f} s)", ""]
     r2 = ref.get("ref2")
     lines.append(
         f"reference: TS alpha ρ∞ = 1, dt = {ref['dt']:.3g} s; own error (Richardson) "
