@@ -22,8 +22,9 @@ error (``error_estimate``); the ratio of the differences gives the observed orde
 method (``--ref2 TABLE``, e.g. explicit Adams at tol 1e-10) is run once and its distance from
 the reference stored (``ref2``); ``agreement`` is the smallest error any ladder run reaches.
 The reference's ``accuracy`` per quantity is the larger of the Richardson estimate and the
-second method's distance (the dashed line of the diagram): a run's error within twice it
-(``AT_REFERENCE``) is not a measured error (the true error is anywhere from 0 to 3 times
+second method's distance (the dashed line of the diagram; a study may instead take the
+second method as the reference, checked by a third: ``ref_use``, ``ref3``): a run's error
+within twice it (``AT_REFERENCE``) is not a measured error (the true error is anywhere from 0 to 3 times
 it), it is flagged (``at_reference_accuracy``: the quantities) and drawn hollow.
 
 Errors at t_end, reported separately: ``tip`` (distance of the ``--tip`` probe's positions, the
@@ -69,6 +70,7 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
+from work_precision_report import plot  # noqa: E402
 from work_precision_studies import STUDIES  # noqa: E402
 
 LADDERS = {
@@ -216,28 +218,43 @@ def richardson(fine: dict, coarse: dict, coarser: dict) -> tuple[dict, dict]:
     return est, order
 
 
-def reference(scene, sets, t_end, dt, out, jobs, probes, ref2=None):
+def reference(scene, sets, t_end, dt, out, jobs, probes, ref2=None, ref3=None,
+              use="ts_alpha"):
+    """The reference solution and its accuracy (module docstring). ``use = "ref2"``: the
+    second method's solution is the reference (where TS alpha cannot reach its accuracy in a
+    reasonable number of steps), its accuracy the distance to ``ref3``, a third, independent
+    method (TS alpha's Richardson estimate and distance are kept for the record)."""
     tables = [toml_table({"method": "ts_alpha", "t_end": t_end, "dt": h, "rho_infinity": 1.0})
               for h in (dt, 2 * dt, 4 * dt)]
-    if ref2:
-        tables.append(toml_table({**ref2, "t_end": t_end}))
+    extra = [t for t in (ref2, ref3) if t]
+    tables += [toml_table({**t, "t_end": t_end}) for t in extra]
     points = sweep(scene, sets, tables, out, jobs)
     if any(p["status"] != "complete" for p in points):
         raise SystemExit(f"work_precision: a reference run failed: {points}")
-    fine, coarse, coarser, *second = (measures(p["result"], probes) for p in points)
+    fine, coarse, coarser, *others = (measures(p["result"], probes) for p in points)
     est, order = richardson(fine, coarse, coarser)
     ref = {"method": "ts_alpha", "rho_infinity": 1.0, "dt": dt, **fine,
            "elapsed_s": sum(p.get("elapsed_s") or 0.0 for p in points),
            "cpu_s_all": sum(p["summary"].get("cpu_time_s") or 0.0 for p in points),
            "coarse": {"dt": 2 * dt, **coarse}, "coarser": {"dt": 4 * dt, **coarser},
-           "error_estimate": est, "observed_order": order,
+           "error_estimate": est, "observed_order": order, "solution": "ts_alpha",
            "cpu_s": points[0]["summary"].get("cpu_time_s")}
     ref["accuracy"] = dict(est)
     if ref2:
-        dist = errors(second[0], fine)
-        ref["ref2"] = {"integrator": tables[-1], "distance": dist,
-                       "cpu_s": points[-1]["summary"].get("cpu_time_s")}
+        dist = errors(others[0], fine)
+        ref["ref2"] = {"integrator": tables[3], "distance": dist,
+                       "cpu_s": points[3]["summary"].get("cpu_time_s")}
         ref["accuracy"] = {q: max(est[q], dist[q]) for q in est}
+    if ref3:
+        ref["ref3"] = {"integrator": tables[-1], "distance_to_ref2": errors(others[-1],
+                                                                              others[0]),
+                       "cpu_s": points[-1]["summary"].get("cpu_time_s")}
+    if use == "ref2":
+        if not ref3:
+            raise SystemExit("work_precision: the second method as the reference needs a "
+                             "third method (ref3) to check it")
+        ref.update({k: v for k, v in others[0].items()}, solution="ref2",
+                   accuracy=dict(ref["ref3"]["distance_to_ref2"]))
     return ref
 
 
@@ -257,46 +274,6 @@ def speedups(runs) -> list[dict]:
                     "fastest_error": best["error"], "fastest_cpu_s": best["cpu_s"],
                     "ratio": ea["cpu_s"] / best["cpu_s"]})
     return out
-
-
-def plot(runs, quantities, path, title, ref_est):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(quantities), figsize=(5.2 * len(quantities) + 1.9, 4.3),
-                             squeeze=False)
-    for ax, q in zip(axes[0], quantities):
-        for label in LADDERS:
-            pts = [r for r in runs if r["method"] == label and r["errors"].get(q)]  # ladder order
-            if not pts:
-                continue
-            i = list(LADDERS).index(label)
-            c, mk = plt.cm.tab10(i % 10), "osD^v<>ph*"[i % 10]
-            ax.loglog([r["errors"][q] for r in pts], [r["cpu_s"] for r in pts],
-                      "--" if label.startswith(("ts_alpha_rho1", "tlismni_hht_newton_t")) else "-",
-                      color=c, label=label)
-            for r in pts:
-                below = q in r["at_reference_accuracy"]
-                ax.loglog(r["errors"][q], r["cpu_s"], mk, ms=4.5, mec=c,
-                          mfc="none" if below else c)
-                if r["paper"]:
-                    ax.loglog(r["errors"][q], r["cpu_s"], "*", ms=14, mfc="none", mec=c, mew=1.5)
-        if ref_est.get(q):
-            ax.axvline(ref_est[q], color="0.5", ls="--", lw=0.8)
-            ax.text(ref_est[q], ax.get_ylim()[1], " reference's accuracy", fontsize=7,
-                    color="0.4", va="top", rotation=90)
-        ax.set_xlabel(f"{q} error at t_end")
-        ax.set_ylabel("CPU time of the integration [s]")
-        ax.grid(True, which="both", alpha=0.3)
-    fig.legend(*axes[0][0].get_legend_handles_labels(), loc="center right", fontsize=7,
-               title="star: the paper's setting\nhollow: within 2x the\nreference's accuracy",
-               title_fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 1.9 / (5.2 * len(quantities) + 1.9), 1))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def arguments(argv):
@@ -361,6 +338,7 @@ def settings(args) -> dict:
         import tomllib
         ref2 = tomllib.loads("t = " + args.ref2)["t"]
     cfg["ref2"] = ref2
+    cfg["ref3"], cfg["ref_use"] = st.get("ref3"), st.get("ref_use", "ts_alpha")
     ladders = dict(st.get("ladders", {}))
     given = set()
     for item in args.ladder:
@@ -431,7 +409,7 @@ def main(argv=None) -> int:
           f"{'; ' + toml_table(cfg['ref2']) if cfg['ref2'] else ''}) ...", file=sys.stderr,
           flush=True)
     ref = reference(scene, sets, t_end, ref_dt, out / "reference", args.jobs, probes,
-                    cfg["ref2"])
+                    cfg["ref2"], cfg["ref3"], cfg["ref_use"])
     todo = plan(methods, t_end, cfg["ladders"], cfg["max_steps"])
     print(f"work_precision: {len(todo)} runs ({len(methods)} methods) ...", file=sys.stderr,
           flush=True)
@@ -469,7 +447,7 @@ def main(argv=None) -> int:
     title = (f"{name}: {data['scene']['name']} {' '.join(sets)}, t_end = {t_end:g} s "
              f"(CPU: processor time of the integration)")
     if runs:
-        plot(runs, quantities, out / "work_precision.png", title, est)
+        plot(runs, quantities, out / "work_precision.png", title, est, list(LADDERS))
     doc = {"scene": data["scene"]["name"], "study": args.study, "section": cfg["section"],
            "scene_file": str(scene.relative_to(ROOT) if scene.is_relative_to(ROOT) else scene),
            "sets": sets, "t_end": t_end, "quantity": "tip", "quantities": quantities,

@@ -33,7 +33,7 @@ STUDIES = {
         "ladders": {
             "ts_alpha": [1e-4, 2.5e-5, 6.25e-6, 3.125e-6],
             "ts_alpha_rho1": [2.5e-5, 6.25e-6, 2.5e-6, 1.25e-6],
-            "ts_alpha_rho1_lag": [6.25e-6, 2.5e-6, 1.25e-6],
+            "ts_alpha_rho1_lag": [6.25e-6, 2.5e-6, 1.25e-6, 5e-7, 2.5e-7],
             "ts_alpha_adaptive": [1e-6, 1e-8, 1e-10, 1e-11],
             "tlismni_hht_newton": [1e-4, 2.5e-5, 6.25e-6, 3.125e-6],
             "tlismni_hht_newton_trapezoidal": [6.25e-6, 2.5e-6, 1.25e-6],
@@ -87,8 +87,13 @@ STUDIES = {
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_hht": [4.9e-5, 2.5e-5],
         },
+        # TS alpha at 6.25e-6 s (80 000 steps) is still 2.4e-9 m from explicit Adams (tol
+        # 1e-8 and 1e-10) and TLISMNI/Adams (tol 1e-8), which agree to 2e-11 m, and it
+        # cannot take many more steps (the 2e9 and 2e11 studies): explicit Adams is the
+        # reference, TLISMNI/Adams its check
         "ref_dt": 6.25e-6,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-5},
+        "ref3": {"method": "tlismni_adams", "tol": 1e-8, "dt": 1e-5}, "ref_use": "ref2",
     },
     # --------------------------------------------------------------- §8.1 cantilever
     # 10 beam3d elements, tip force ramped over 0.01 s; explicit Adams' step ~2.2e-6 s
