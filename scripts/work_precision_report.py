@@ -26,16 +26,21 @@ def report(doc, only=None) -> str:
     lines = [f"**{doc.get('study') or doc['scene']}** (§{doc.get('section')}, "
              f"`{doc['scene_file']}` {' '.join(doc['sets'])}, t_end = {doc['t_end']:g} s; "
              f"CPU total {doc.get('cpu_s_total', 0):.0f} s, processes' wall time {doc.get('elapsed_s_total', 0):.0f} s)", ""]
-    r2 = ref.get("ref2")
-    lines.append(
-        f"reference: TS alpha ρ∞ = 1, dt = {ref['dt']:.3g} s; own error (Richardson) "
-        + ", ".join(f"{q} {g(v)}" for q, v in est.items())
-        + "; observed order " + ", ".join(f"{q} {g(v, 3)}" for q, v in
-                                          ref["observed_order"].items())
-        + (f"; {r2['integrator']} differs by " + ", ".join(
-            f"{q} {g(v)}" for q, v in r2["distance"].items()) if r2 else "")
-        + "; accuracy (the larger) " + ", ".join(
-            f"{q} {g(v)}" for q, v in ref.get("accuracy", est).items()) + ".")
+    r2, r3 = ref.get("ref2"), ref.get("ref3")
+
+    def qs(d):
+        return ", ".join(f"{q} {g(v)}" for q, v in d.items())
+    ts = (f"TS alpha ρ∞ = 1, dt = {ref['dt']:.3g} s (Richardson estimate {qs(est)}; observed "
+          f"order " + ", ".join(f"{q} {g(v, 3)}" for q, v in ref["observed_order"].items())
+          + ")")
+    if ref.get("solution") == "ref2":
+        lines.append(f"reference: {r2['integrator']}, checked by {r3['integrator']} (distance "
+                     f"{qs(r3['distance_to_ref2'])}: the accuracy); {ts} differs from it by "
+                     f"{qs(r2['distance'])}.")
+    else:
+        lines.append(f"reference: {ts}" + (f"; {r2['integrator']} differs by "
+                                          f"{qs(r2['distance'])}" if r2 else "")
+                     + f"; accuracy (the larger) {qs(ref['accuracy'])}.")
     lines += ["", "| method | setting | " + " | ".join(f"{q} error" for q in quantities)
               + " | CPU [s] | steps |", "|---" * (4 + len(quantities)) + "|"]
     for label in dict.fromkeys(r["method"] for r in doc["runs"]):
