@@ -161,9 +161,38 @@ def test_work_precision_studies_are_valid(name):
     assert cfg["ref_dt"] < min(fixed)
     if "tlismni_adams" in cfg["ladders"]:
         assert 1e-6 in cfg["ladders"]["tlismni_adams"]          # the paper's point
+    if cfg["ref_use"] == "ref2":
+        assert cfg["ref2"] and cfg["ref3"]                      # a reference and its check
 
 
 def test_work_precision_bad_probe_is_refused():
     wp = work_precision()
     with pytest.raises(ValueError, match="no probe 'nope'"):
         wp.resolve_probes({"tip": "position"}, "tip", None, None, None, ["nope"])
+
+
+def test_work_precision_reference_choice(monkeypatch):
+    """The reference's accuracy is the larger of the Richardson estimate and the second
+    method's distance; with ref_use = "ref2" the second method is the solution and its
+    accuracy is the distance to the third."""
+    wp = work_precision()
+    c, h = 1e-3, 1e-4
+    sols = {"ts1": [1.0 + c * h ** 2, 0.0], "ts2": [1.0 + c * (2 * h) ** 2, 0.0],
+            "ts4": [1.0 + c * (4 * h) ** 2, 0.0], "r2": [1.0 + 1e-15, 0.0],
+            "r3": [1.0 + 4e-15, 0.0]}
+    monkeypatch.setattr(wp, "sweep", lambda scene, sets, tables, out, jobs: [
+        {"status": "complete", "result": k, "summary": {"cpu_time_s": 1.0}, "elapsed_s": 2.0}
+        for k in list(sols)[:len(tables)]])
+    monkeypatch.setattr(wp, "measures", lambda path, probes: {"t": 1.0, "tip": sols[path]})
+    ref = wp.reference("s", [], 1.0, h, "out", 1, {}, ref2={"method": "explicit_adams"})
+    assert ref["solution"] == "ts_alpha" and ref["tip"] == sols["ts1"]
+    assert ref["observed_order"]["tip"] == pytest.approx(2.0)
+    assert ref["accuracy"]["tip"] == pytest.approx(c * h ** 2)     # > the distance to r2
+    assert ref["cpu_s_all"] == 4.0 and ref["elapsed_s"] == 8.0
+    ref = wp.reference("s", [], 1.0, h, "out", 1, {}, ref2={"method": "explicit_adams"},
+                       ref3={"method": "tlismni_adams"}, use="ref2")
+    assert ref["solution"] == "ref2" and ref["tip"] == sols["r2"]
+    assert ref["accuracy"]["tip"] == pytest.approx(3e-15, rel=1e-3)
+    with pytest.raises(SystemExit, match="third method"):
+        wp.reference("s", [], 1.0, h, "out", 1, {}, ref2={"method": "explicit_adams"},
+                     use="ref2")
