@@ -127,8 +127,13 @@ STUDIES = {
             "tlismni_adams_newton": [1e-5, 1e-7, 1e-9],
             "explicit_adams": [1e-4, 1e-6, 1e-8],
             "tlismni_adams": [1e-4, 1e-6, 1e-8],
-            "tlismni_hht": [2.5e-7],
         },
+        "omitted": {
+            "tlismni_hht": "refused: at dt = 2.5e-7 s the step budget (200 000 attempts) ran "
+                           "out at t = 0.0197 s of 0.02 (139 373 accepted, 60 627 rejected by "
+                           "the functional outer loop; 348 s wall here): the damped model's "
+                           "step bound is ~3x lower (explicit Adams' step ~7.5e-7 s against "
+                           "~2.2e-6 s undamped)"},
         # TS alpha at 1e-6 s converges at order 2.0 to explicit Adams (1.3e-8, 3.2e-9,
         # 8.1e-10 m at 4, 2, 1 us): explicit Adams is the reference, TLISMNI/Adams the check
         "ref_dt": 1e-6, "max_steps": 200000,
