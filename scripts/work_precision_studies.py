@@ -175,8 +175,12 @@ STUDIES = {
             "tlismni_adams": [1e-6],
             "tlismni_hht": [2e-7],
         },
+        # TS alpha at 6.25e-7 s is not in its asymptotic range (observed order 0.7; the
+        # paper form's volumetric vibration): explicit Adams is the reference, the paper's
+        # TLISMNI/Adams (tol 1e-6) its check
         "ref_dt": 2.5e-6 / 4,
         "ref2": {"method": "explicit_adams", "tol": 1e-10, "dt": 1e-6},
+        "ref3": {"method": "tlismni_adams", "tol": 1e-6, "dt": 1e-5}, "ref_use": "ref2",
         "omitted": {
             "tlismni_adams": "one point (tol 1e-6, the paper's): 35 000 steps in 0.01 s, "
                              "bounded by h omega_max at every tolerance",
