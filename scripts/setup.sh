@@ -7,7 +7,7 @@
 # PETSc is built from PyPI's source distribution with the configure options below. The built wheels
 # (petsc and petsc4py) are cached under $ANCF_WHEEL_CACHE (default ~/.cache/ancf_petsc/wheels), keyed by
 # a hash of the configure options, the PETSc version, the MPI and MUMPS versions and the Python
-# version; pip's own cache does not see configure options. A machine without a matching cached wheel
+# version; pip's own wheel cache, which does not see configure options, is bypassed (--no-cache-dir). A machine without a matching cached wheel
 # always builds it. An existing PETSc is honoured: PETSC_DIR (+ PETSC_ARCH) set in the environment,
 # or a petsc4py importable by $PYTHON, is used instead of building.
 set -euo pipefail
@@ -26,7 +26,7 @@ say() { printf '[setup] %s\n' "$*"; }
 
 # ---------------------------------------------------------------- 1. system packages (apt)
 APT_PKGS=(openmpi-bin libopenmpi-dev gfortran libopenblas-dev liblapack-dev
-          libmumps-dev libscalapack-openmpi-dev pkg-config make)
+          libmumps-dev libscalapack-openmpi-dev libptscotch-dev pkg-config make)
 missing=()
 for p in "${APT_PKGS[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -60,13 +60,16 @@ elif [ "$VPY" != "$PYTHON" ] && have_petsc4py "$PYTHON" && [ -z "${ANCF_BUILD_PE
     say "using the petsc4py importable by $PYTHON (PETSC_DIR=$pdir)"
     PETSC_DIR="$pdir" "$VPY" -m pip install -q --no-build-isolation "petsc4py==$PETSC_VERSION"
 else
-    # Lean, optimized PETSc with Debian's MUMPS + ScaLAPACK (parallel sparse direct solver).
+    # Lean, optimized PETSc with Debian's MUMPS + ScaLAPACK (parallel sparse direct solver) and
+    # PT-Scotch (the graph partitioner behind MatPartitioning, ancf_petsc/assembly/partition.py).
     PETSC_CONFIGURE_OPTIONS="--with-debugging=0 --with-fortran-bindings=0 --with-x=0 --with-cuda=0 \
 --with-hip=0 --with-sycl=0 --with-ssl=0 --with-hwloc=0 \
 COPTFLAGS=-O3 CXXOPTFLAGS=-O3 FOPTFLAGS=-O3 \
 --with-scalapack-lib=$LIBDIR/libscalapack-openmpi.so \
 --with-mumps-include=/usr/include \
---with-mumps-lib=[$LIBDIR/libdmumps.so,$LIBDIR/libmumps_common.so,$LIBDIR/libpord.so]"
+--with-mumps-lib=[$LIBDIR/libdmumps.so,$LIBDIR/libmumps_common.so,$LIBDIR/libpord.so] \
+--with-ptscotch-include=/usr/include/scotch \
+--with-ptscotch-lib=[$LIBDIR/libptscotch.so,$LIBDIR/libptscotcherr.so,$LIBDIR/libscotch.so,$LIBDIR/libscotcherr.so]"
     export PETSC_CONFIGURE_OPTIONS
     mpiv="$(dpkg-query -W -f='${Version}' libopenmpi-dev 2>/dev/null || mpirun --version | head -1)"
     mumpsv="$(dpkg-query -W -f='${Version}' libmumps-dev 2>/dev/null || echo none)"
@@ -81,9 +84,9 @@ COPTFLAGS=-O3 CXXOPTFLAGS=-O3 FOPTFLAGS=-O3 \
         say "building PETSc $PETSC_VERSION from source (about 8 minutes on 2 cores); configure options:"
         say "  $PETSC_CONFIGURE_OPTIONS"
         tmp="$(mktemp -d)"
-        MAKEFLAGS="-j$(nproc)" "$VPY" -m pip wheel -q --no-deps --no-binary petsc -w "$tmp" "petsc==$PETSC_VERSION"
+        MAKEFLAGS="-j$(nproc)" "$VPY" -m pip wheel -q --no-cache-dir --no-deps --no-binary petsc -w "$tmp" "petsc==$PETSC_VERSION"
         "$VPY" -m pip install -q --no-deps "$tmp"/petsc-*.whl
-        "$VPY" -m pip wheel -q --no-deps --no-build-isolation --no-binary petsc4py -w "$tmp" "petsc4py==$PETSC_VERSION"
+        "$VPY" -m pip wheel -q --no-cache-dir --no-deps --no-build-isolation --no-binary petsc4py -w "$tmp" "petsc4py==$PETSC_VERSION"
         mkdir -p "$dir"
         printf '%s\n' "petsc $PETSC_VERSION" "options: $PETSC_CONFIGURE_OPTIONS" "mpi: $mpiv" \
             "mumps: $mumpsv" "python: $pyv" "numpy: $npv" > "$tmp/KEY.txt"
