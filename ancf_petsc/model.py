@@ -66,7 +66,11 @@ class Model:
         self._zero_loc = np.zeros(dofmap.n_local_dofs)
         self.needs_velocity = any(t.needs_velocity for t in self.terms)
         self._offsets = dofmap.block_offsets()
-        self._jvals = np.zeros(self._offsets["_total"])
+        self._jvals = None                     # COO values of jacobian_values, made on use
+        self._tangent_terms = {name: [t for t in self.terms
+                                      if t.has_tangent and t.block.name == name]
+                               for name in dofmap.blocks}
+        self._chunks = {}
         self.residual_calls = 0
         self.jacobian_calls = 0
 
@@ -79,9 +83,9 @@ class Model:
         return self.dofmap.create_vec()
 
     def create_mat(self) -> PETSc.Mat:
-        """A matrix on the model's pattern: a duplicate of the mass matrix's structure (its
-        COO map included), so the sparsity pattern is built once per model."""
-        return self.mass.mat.duplicate(copy=False)
+        """A new matrix on the model's sparsity pattern (built once per model,
+        :mod:`.assembly.pattern`); :meth:`jacobian` assembles into it."""
+        return self.dofmap.create_mat()
 
     def near_null_space(self) -> PETSc.NullSpace:
         """The rigid-body modes of the ANCF coordinates at the reference configuration, on the
@@ -184,17 +188,53 @@ class Model:
         local = sum(float(t.strain_energy(self.e_loc)) for t in terms)
         return self.comm.tompi4py().allreduce(local)
 
+    CHUNK_BYTES = 8 << 20
+    """Size of the element-matrix buffer of :meth:`jacobian` (the elements of a block are
+    done in chunks of this many bytes of matrices, added into J as they are made)."""
+
     def jacobian(self, t, x, xdot, shift_v: float, shift_a: float, J: PETSc.Mat):
-        """J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M (assembled through the COO pattern)."""
-        J.setValuesCOO(self.jacobian_values(t, x, xdot, shift_v, shift_a))  # assembles
+        """J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M on a matrix of :meth:`create_mat`: element
+        matrices made a chunk at a time and added straight into J's values (no element
+        matrices kept, no COO map), then M's values added. Collective."""
+        EV_JACOBIAN.begin()
+        self.jacobian_calls += 1
+        self._gather(x, xdot)
+        pattern = self.dofmap.pattern
+        v = pattern.begin(J)
+        for name, terms in self._tangent_terms.items():
+            for term in terms:
+                term.tangent_calls += 1
+            n = len(self.dofmap.blocks[name])
+            if not terms or n == 0:
+                continue
+            buf = self._chunk_buffer(self.dofmap.blocks[name].n_dof)
+            for lo in range(0, n, buf.shape[0]):
+                K = buf[: min(buf.shape[0], n - lo)]
+                for k, term in enumerate(terms):
+                    term.add_tangents(t, self.e_loc, self.edot_loc, K, shift_v, k == 0,
+                                      slice(lo, lo + K.shape[0]))
+                pattern.add(v, name, lo, K)
+        if shift_a != 0.0:
+            v.axpy(shift_a, pattern.values_of(self.mass.mat))
+        pattern.end(J, v)
+        EV_JACOBIAN.end()
+
+    def _chunk_buffer(self, n_dof: int) -> np.ndarray:
+        """The element-matrix buffer (n, n_dof, n_dof) of :meth:`jacobian`."""
+        if n_dof not in self._chunks:
+            n = max(1, self.CHUNK_BYTES // (8 * n_dof * n_dof))
+            self._chunks[n_dof] = np.empty((n, n_dof, n_dof))
+        return self._chunks[n_dof]
 
     def warm_up(self):
         """Evaluate every kernel once (JIT compilation, first-touch allocation) and reset the
-        evaluation counters, so that run timings and counts measure the integration only."""
+        evaluation counters, so that run timings and counts measure the integration only.
+        The mass term is left out (shift_a = 0: a numpy axpy, nothing to compile), so that a
+        run that never uses M does not assemble it."""
         x, v = self.initial_state()
         f, J = self.create_vec(), self.create_mat()
         self.residual(0.0, x, v, f)
-        self.jacobian(0.0, x, v, 1.0, 1.0, J)
+        self.jacobian(0.0, x, v, 1.0, 0.0, J)
         for o in (x, v, f, J):
             o.destroy()
         self.residual_calls = self.jacobian_calls = 0
@@ -312,6 +352,8 @@ class Model:
         EV_JACOBIAN.begin()
         self.jacobian_calls += 1
         self._gather(x, xdot)
+        if self._jvals is None:
+            self._jvals = np.zeros(self._offsets["_total"])
         vals = self._jvals
         fresh = set(self.dofmap.blocks)      # blocks not yet written: the first term replaces
         for term in self.terms:

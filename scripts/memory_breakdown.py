@@ -6,11 +6,13 @@ stage, one rank: what issue 14's "≤ 60 KB per plate before factorization" is m
 
 For each mesh (default 100 × 10, 200 × 50: 10³ and 10⁴ plates; 500 × 200 is 10⁵ and needs
 ~9 GB) the growth of the resident set size (``/proc/self/status`` VmRSS) per plate after
-``build_model``, after a Jacobian matrix, after the state vectors and one residual, and after
-one Jacobian evaluation (its COO values), with the CPU time of ``build_model`` and the
+``build_model``, after a Jacobian matrix, after the state vectors and one residual, after
+one Jacobian evaluation (the first touch of its value arrays) — together what a static run
+holds before factorization, ``total`` — and after the mass matrix (assembled when first used:
+what a dynamic run adds, ``total_dynamic``), with the CPU time of ``build_model`` and the
 largest arrays the model holds. The JIT code is compiled on a small mesh first (not per
 plate). The last line is JSON {plates: {"stages_kb_per_plate": {...}, "total_kb_per_plate",
-"build_model_cpu_s", "arrays_kb_per_plate": {...}}}.
+"total_dynamic_kb_per_plate", "build_model_cpu_s", "arrays_kb_per_plate": {...}}}.
 """
 
 from __future__ import annotations
@@ -84,11 +86,15 @@ def measure(around: int, across: int) -> dict:
     stage("vectors_and_residual")
     model.jacobian(0.5, x, None, 0.0, 0.0, J)
     stage("jacobian_values")
+    static = (last - r0) / plates
+    model.mass.mat
+    stage("mass_matrix")
     held = arrays(model, "model", 512 * plates, {})
     for o in (x, v, f, J):
         o.destroy()
     return {"free_coordinates": model.dofmap.n_global, "stages_kb_per_plate": stages,
-            "total_kb_per_plate": (last - r0) / plates, "build_model_cpu_s": cpu,
+            "total_kb_per_plate": static, "total_dynamic_kb_per_plate": (last - r0) / plates,
+            "build_model_cpu_s": cpu,
             "arrays_kb_per_plate": {k: b / plates / 1024 for k, b in held.items()}}
 
 
@@ -114,7 +120,8 @@ def main() -> int:
               f"build_model {r['build_model_cpu_s']:.2f} s CPU")
         for k, kb in r["stages_kb_per_plate"].items():
             print(f"  {k:24s} {kb:7.1f} KB per plate")
-        print(f"  {'total':24s} {r['total_kb_per_plate']:7.1f} KB per plate; arrays: "
+        print(f"  {'total (static)':24s} {r['total_kb_per_plate']:7.1f} KB per plate")
+        print(f"  {'total with M (dynamic)':24s} {r['total_dynamic_kb_per_plate']:7.1f} KB per plate; arrays: "
               + ", ".join(f"{k} {kb:.1f}" for k, kb in r["arrays_kb_per_plate"].items()))
     print(json.dumps(out))
     return 0

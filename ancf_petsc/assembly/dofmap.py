@@ -1,5 +1,6 @@
 """The PETSc side of the degree-of-freedom map: owned and ghost coordinates, ghosted Vecs,
-and COO matrix patterns preallocated from element connectivity.
+the model matrices' pattern (:mod:`.pattern`) and the COO layout of element matrices (for
+integrators that embed the model's matrices in larger ones).
 
 A state vector (PETSc ``Vec``) holds the free coordinates only; each rank sees its local
 nodes (owned + ghost) through the local form of a ghosted Vec. Element kernels work on the
@@ -13,6 +14,7 @@ from petsc4py import PETSc
 
 from ..elements.connectivity import node_vector_connectivity
 from .partition import Partition, build_partition
+from .pattern import MatrixPattern
 from .scatter import gather_free, scatter_add
 
 INT = PETSc.IntType
@@ -105,6 +107,8 @@ class DofMap:
             self.blocks[n] = ElementBlock(n, conn_l, dpn, vectors_per_node, self.eq_loc)
             self.node_block_names.append(n)
         self._work = self.create_vec()
+        # the sparsity of every model matrix, built once (collective)
+        self.pattern = MatrixPattern(self)
         # ghost updates only where some rank has ghosts (one rank: none, skip the scatters)
         self._ghosted = bool(comm.tompi4py().allreduce(self.ghosts.size > 0))
 
@@ -174,13 +178,6 @@ class DofMap:
         return out
 
     def create_mat(self) -> PETSc.Mat:
-        """An AIJ matrix over the free coordinates, preallocated from the element pattern."""
-        A = PETSc.Mat().create(comm=self.comm)
-        A.setSizes(((self.n_owned, self.n_global), (self.n_owned, self.n_global)))
-        A.setType(PETSc.Mat.Type.AIJ)
-        if self.block_size > 1:
-            A.setBlockSize(self.block_size)
-        A.setOption(PETSc.Mat.Option.IGNORE_OFF_PROC_ENTRIES, False)
-        i, j = self.coo_pattern()
-        A.setPreallocationCOO(i, j)
-        return A
+        """A new AIJ matrix over the free coordinates on the model's pattern (zero values;
+        assembled through :attr:`pattern`)."""
+        return self.pattern.create_mat()

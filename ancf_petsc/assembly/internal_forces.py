@@ -46,17 +46,17 @@ class InternalForces(ElementTerm):
                                    self.stretch_range)
         return tuple((v, self.first_element + el if el >= 0 else -1) for v, el in found)
 
-    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
-        """K += ∂Q_int/∂e (no rate dependence)."""
-        (Ke,) = self.matrices(1)
-        self.kernels.internal_tangents(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
-                                       self.params, Ke)
+    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el):
+        """K += ∂Q_int/∂e of the elements ``el`` (no rate dependence)."""
+        (Ke,) = self.matrices(1, K.shape[0])
+        self.kernels.internal_tangents(e_nv, self.block.conn_nv[el], self.G[el], self.wdet[el],
+                                       self.law, self.params, Ke)
         K += Ke
 
-    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
-        """K = ∂Q_int/∂e, written by the kernel straight into K."""
-        self.kernels.internal_tangents(e_nv, self.block.conn_nv, self.G, self.wdet, self.law,
-                                       self.params, K)
+    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el):
+        """K = ∂Q_int/∂e of the elements ``el``, written by the kernel straight into K."""
+        self.kernels.internal_tangents(e_nv, self.block.conn_nv[el], self.G[el], self.wdet[el],
+                                       self.law, self.params, K)
         return True
 
     def strain_energy(self, e_loc) -> float:

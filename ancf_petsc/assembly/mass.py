@@ -1,4 +1,4 @@
-"""The constant mass matrix M = M̄ ⊗ I_d (DESIGN §3) as COO values and a PETSc Mat."""
+"""The constant mass matrix M = M̄ ⊗ I_d (DESIGN §3) as a PETSc Mat and as COO values."""
 
 from __future__ import annotations
 
@@ -21,18 +21,37 @@ class MassMatrix:
 
     The element matrices are kept compact — M̄ per block, (n, na, na): 2 KB per plate
     instead of the 18 KB of M̄ ⊗ I₃ — and expanded where needed: :meth:`add_to` adds
-    factor · M into a COO value array (the tangent's shift_a M), :attr:`values` returns a new
-    expanded array. ``mat`` is the assembled PETSc matrix over the free coordinates
-    (eliminated coordinates removed).
+    factor · M into a COO value array (the tangent's shift_a M in augmented systems),
+    :attr:`values` returns a new expanded array. ``mat`` is the assembled PETSc matrix over
+    the free coordinates (eliminated coordinates removed), on the model's pattern; it is
+    assembled when first asked for (collectively), so a run that never uses M (statics)
+    does not hold it.
     """
 
+    CHUNK = 256
+    """Elements expanded at a time when assembling ``mat``."""
+
     def __init__(self, dofmap, mbar_blocks: dict):
+        self.dofmap = dofmap
         self.offsets = dofmap.block_offsets()
         self.vdim = dofmap.vdim
         self.mbar = {name: np.ascontiguousarray(mbar, dtype=float)
                      for name, mbar in mbar_blocks.items() if len(mbar)}
-        self.mat = dofmap.create_mat()
-        self.mat.setValuesCOO(self.values)               # assembles
+        self._mat = None
+
+    @property
+    def mat(self):
+        """The assembled mass matrix (built on first use; collective then)."""
+        if self._mat is None:
+            pattern = self.dofmap.pattern
+            A = pattern.create_mat()
+            v = pattern.begin(A)
+            for name, mbar in self.mbar.items():
+                for lo in range(0, len(mbar), self.CHUNK):
+                    pattern.add(v, name, lo, expand_mbar(mbar[lo: lo + self.CHUNK], self.vdim))
+            pattern.end(A, v)
+            self._mat = A
+        return self._mat
 
     @property
     def values(self) -> np.ndarray:

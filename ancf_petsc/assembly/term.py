@@ -11,7 +11,9 @@ and counts its evaluations (``calls``, ``tangent_calls``). Two families share th
 
 * :class:`ElementTerm` — element-by-element on one element block (internal and damping forces,
   follower pressure): element forces (ne, na, d) scattered into the local form, element
-  matrices (ne, n_dof, n_dof) added into the block's slice of the COO values;
+  matrices (n, n_dof, n_dof) of a range of elements written or added into a chunk buffer
+  (:meth:`ElementTerm.add_tangents`, which the model adds into its matrices,
+  :mod:`.pattern`) or into the block's slice of COO values (:meth:`ElementTerm.add_jacobian`);
 * :class:`NodalForce` — a fixed set of local coordinates with values scaled by a factor of t
   (point forces, gravity); no tangent.
 """
@@ -63,7 +65,8 @@ class ElementTerm(ForceTerm):
     """A term computed element by element on one element block of a ``vdim``-dimensional mesh.
 
     Subclasses give :meth:`element_forces` (fill Q per element) and, with ``has_tangent``,
-    :meth:`add_element_tangents` (add their signed matrices into the block's values);
+    :meth:`add_element_tangents` (add the signed matrices of the elements ``el``, a slice of
+    the block, into K) and optionally :meth:`set_element_tangents`;
     optional PETSc log events ``force_event`` / ``tangent_event`` time them. A rank without
     elements of the block counts the call and adds nothing.
     """
@@ -84,23 +87,22 @@ class ElementTerm(ForceTerm):
         """Fill out (ne, na, vdim) with the element forces Q at (e, ė, t)."""
         raise NotImplementedError
 
-    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K) -> None:
-        """K (ne, n_dof, n_dof), a view of the block's COO values: K += sign · (∂Q/∂e +
-        shift_v ∂Q/∂ė) per element."""
+    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el) -> None:
+        """K (n, n_dof, n_dof) += sign · (∂Q/∂e + shift_v ∂Q/∂ė) of the elements ``el`` (a
+        slice of the block, n elements)."""
         raise NotImplementedError
 
-    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K) -> bool:
-        """K = sign · (∂Q/∂e + shift_v ∂Q/∂ė) per element, written straight into K (no
-        scratch matrices: the element matrices of a term are 18 KB per plate); False if the
-        term cannot (it then adds into a zeroed K through scratch)."""
+    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el) -> bool:
+        """K = sign · (∂Q/∂e + shift_v ∂Q/∂ė) of the elements ``el``, written straight into K
+        (no scratch matrices); False if the term cannot (it then adds into a zeroed K)."""
         return False
 
-    def matrices(self, count: int = 1) -> list[np.ndarray]:
-        """``count`` element-matrix scratch arrays (ne, n_dof, n_dof), allocated once."""
-        n, nd = len(self.block), self.block.n_dof
-        while len(self._K) < count:
-            self._K.append(np.zeros((n, nd, nd)))
-        return self._K[:count]
+    def matrices(self, count: int, n: int) -> list[np.ndarray]:
+        """``count`` element-matrix scratch arrays (n, n_dof, n_dof), reused while big enough."""
+        nd = self.block.n_dof
+        if len(self._K) < count or self._K[0].shape[0] < n:
+            self._K = [np.zeros((n, nd, nd)) for _ in range(count)]
+        return [K[:n] for K in self._K[:count]]
 
     def add_residual(self, t, e_loc, edot_loc, r_lf, dofmap):
         self.calls += 1
@@ -120,15 +122,22 @@ class ElementTerm(ForceTerm):
         n = len(self.block)
         if n == 0:
             return
+        nd = self.block.n_dof
+        K = vals[offset: offset + n * nd * nd].reshape(n, nd, nd)
+        self.add_tangents(t, e_loc, edot_loc, K, shift_v, replace, slice(0, n))
+
+    def add_tangents(self, t, e_loc, edot_loc, K, shift_v, replace, el: slice):
+        """K (n, n_dof, n_dof) += (or, with ``replace``, =) sign · (∂Q/∂e + shift_v ∂Q/∂ė)
+        of the block's elements ``el`` (n of them). Not counted (the caller counts a
+        Jacobian once, whatever its chunks)."""
         if self.tangent_event is not None:
             self.tangent_event.begin()
-        nd, d = self.block.n_dof, self.vdim
-        K = vals[offset: offset + n * nd * nd].reshape(n, nd, nd)
+        d = self.vdim
         e_nv, edot_nv = e_loc.reshape(-1, d), edot_loc.reshape(-1, d)
-        if not (replace and self.set_element_tangents(t, e_nv, edot_nv, shift_v, K)):
+        if not (replace and self.set_element_tangents(t, e_nv, edot_nv, shift_v, K, el)):
             if replace:
                 K[...] = 0.0
-            self.add_element_tangents(t, e_nv, edot_nv, shift_v, K)
+            self.add_element_tangents(t, e_nv, edot_nv, shift_v, K, el)
         if self.tangent_event is not None:
             self.tangent_event.end()
 

@@ -33,11 +33,11 @@ class ViscousForces(ElementTerm):
         self.kernels.viscous_forces(e_nv, edot_nv, self.block.conn_nv, self.G, self.wdet,
                                     self.damping_law, self.params, out)
 
-    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
-        """K += ∂Q_v/∂e + shift_v ∂Q_v/∂ė."""
-        Ke, Kd = self.matrices(2)
-        self.kernels.viscous_tangents(e_nv, edot_nv, self.block.conn_nv, self.G, self.wdet,
-                                      self.damping_law, self.params, Ke, Kd)
+    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el):
+        """K += ∂Q_v/∂e + shift_v ∂Q_v/∂ė of the elements ``el``."""
+        Ke, Kd = self.matrices(2, K.shape[0])
+        self.kernels.viscous_tangents(e_nv, edot_nv, self.block.conn_nv[el], self.G[el],
+                                      self.wdet[el], self.damping_law, self.params, Ke, Kd)
         K += Ke
         if shift_v != 0.0:
             K += shift_v * Kd

@@ -32,15 +32,15 @@ class FollowerPressure(ElementTerm):
         pressure.pressure_forces(e_nv, self.block.conn_nv, self.S, self.dSu, self.dSv, self.w,
                                  self.p * load_factor(self.ramp, t, self.t0), self.face_sign, out)
 
-    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
-        """K −= f(t) ∂Q_p/∂e (an external force: R −= Q_p): ∂Q_p/∂e is linear in p, so the
-        kernel adds the tangent of −f(t) p into K (no scratch matrices)."""
-        pressure.pressure_tangents(e_nv, self.block.conn_nv, self.S, self.dSu, self.dSv, self.w,
+    def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el):
+        """K −= f(t) ∂Q_p/∂e of the elements ``el`` (an external force: R −= Q_p): ∂Q_p/∂e is
+        linear in p, so the kernel adds the tangent of −f(t) p into K (no scratch matrices)."""
+        pressure.pressure_tangents(e_nv, self.block.conn_nv[el], self.S, self.dSu, self.dSv, self.w,
                                    -self.p * load_factor(self.ramp, t, self.t0), self.face_sign,
                                    K, True)
 
-    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
-        """K = −f(t) ∂Q_p/∂e, written by the kernel straight into K."""
-        pressure.pressure_tangents(e_nv, self.block.conn_nv, self.S, self.dSu, self.dSv, self.w,
+    def set_element_tangents(self, t, e_nv, edot_nv, shift_v, K, el):
+        """K = −f(t) ∂Q_p/∂e of the elements ``el``, written by the kernel straight into K."""
+        pressure.pressure_tangents(e_nv, self.block.conn_nv[el], self.S, self.dSu, self.dSv, self.w,
                                    -self.p * load_factor(self.ramp, t, self.t0), self.face_sign, K)
         return True
