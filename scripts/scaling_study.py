@@ -6,8 +6,12 @@ For each rank count R (``--ranks``, default 1 2) and size (``--quick``: 10³ and
 default also 10⁵) the script starts ``mpirun -n R`` on itself in worker mode, which builds
 the model and measures, every figure the maximum over the ranks:
 
-* ``setup_s``: build_model (mesh, dof map, reference data, mass matrix, terms) plus one
-  Jacobian matrix (its COO preallocation);
+* ``setup_s``: build_model (mesh, dof map and matrix pattern, reference data, terms) plus
+  one Jacobian matrix, after a 96-plate model has loaded the compiled kernels; ``setup_cpu_s`` its process CPU time, ``setup_fresh_mb`` the resident
+  memory it added (the largest rank), and ``fresh_memory_ns_per_byte`` what touching memory
+  the process never used costs on this machine (measured before the set-up: a VM whose host
+  reclaims free memory charges ~10 ns per byte at first touch, which is then most of the
+  set-up of 10⁵ plates);
 * ``residual_s``, ``jacobian_s``: one residual, one tangent assembled into the matrix (best of
   ``--repeats`` after warm-up);
 * the static solve of the scene (one load step, Newton): ``solve_s`` = mean time of one linear
@@ -31,6 +35,8 @@ run failed).
 
     python scripts/scaling_study.py --quick                # 10^3, 10^4 plates on 1 and 2 ranks
     python scripts/scaling_study.py --ranks 1 2 4          # 10^3 ... 10^5
+
+Further arguments are PETSc options for every run (e.g. ``-ancf_mat_mumps_icntl_7 0``).
 """
 
 from __future__ import annotations
@@ -46,8 +52,8 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
 DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200)}
-FIGURES = ("setup_s", "residual_s", "jacobian_s", "solve_s", "step_s", "dynamic_step_s",
-           "memory_mb_per_rank", "memory_kb_per_plate", "ksp_iterations", "free_coordinates")
+FIGURES = ("setup_s", "setup_cpu_s", "setup_fresh_mb", "fresh_memory_ns_per_byte", "residual_s",
+           "jacobian_s", "solve_s", "step_s", "dynamic_step_s", "memory_mb_per_rank", "memory_kb_per_plate", "ksp_iterations", "free_coordinates")
 
 
 # ------------------------------------------------------------------ worker (under mpirun)
@@ -70,12 +76,23 @@ def worker(args) -> dict:
     def tmax(t):
         return mpi.allreduce(t, op=_max())
 
+    small = build_model(load_scene(SCENE, ["bodies.tire.divisions=[24,4]"]), comm)
+    sx, _ = small.initial_state()                  # load the compiled kernels, not per plate
+    sf, sJ = small.create_vec(), small.create_mat()
+    small.residual(0.5, sx, None, sf)
+    small.jacobian(0.5, sx, None, 0.0, 0.0, sJ)
+    for o in (sx, sf, sJ):
+        o.destroy()
+    del small
+    fresh_ns = _fresh_memory_ns_per_byte()
     base_kb = _resident_kb()                       # the interpreter, PETSc, numba, ...
     mpi.Barrier()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model = build_model(scene, comm)
     J = model.create_mat()
     setup = tmax(time.perf_counter() - t0)
+    setup_cpu = tmax(time.process_time() - c0)
+    setup_fresh_kb = mpi.allreduce(_resident_kb() - base_kb, op=_max())
     x, v = model.initial_state()
     f = model.create_vec()
     model.residual(0.5, x, None, f)                 # warm-up (JIT)
@@ -121,12 +138,30 @@ def worker(args) -> dict:
     peaks = mpi.allgather(peak_kb)
     grown = sum(mpi.allgather(peak_kb - base_kb))
     return {"plates": n * m, "ranks": comm.getSize(), "free_coordinates": model.dofmap.n_global,
-            "setup_s": setup, "residual_s": residual, "jacobian_s": jacobian,
+            "setup_s": setup, "setup_cpu_s": setup_cpu, "setup_fresh_mb": setup_fresh_kb / 1024,
+            "fresh_memory_ns_per_byte": fresh_ns,
+            "residual_s": residual, "jacobian_s": jacobian,
             "solve_s": lin / newton, "step_s": static_wall / newton,
             "newton_iterations": stats.newton_iterations, "ksp_iterations": ksp_its,
             "linear_solver": getattr(integ, "linear_solver", None),
             "dynamic_step_s": dyn, "memory_mb_per_rank": max(peaks) / 1024.0,
             "memory_kb_per_plate": grown / (n * m)}
+
+
+def _fresh_memory_ns_per_byte(mb: int = 64) -> float:
+    """The cost of touching memory the process has not used before, per byte, less that of
+    touching it again: on a VM whose free memory the host reclaims (this one: ~10 ns per
+    byte, ~45 µs per 4 KB page) it dominates the set-up of large models."""
+    import numpy as np
+    n = mb << 17                                  # doubles
+    t = time.perf_counter()
+    a = np.ones(n)
+    first = time.perf_counter() - t
+    t = time.perf_counter()
+    a[:] = 2.0
+    again = time.perf_counter() - t
+    del a
+    return max(0.0, first - again) / (8 * n) * 1e9
 
 
 def _resident_kb() -> float:
@@ -154,6 +189,7 @@ def run_one(plates, ranks, args) -> dict | None:
            str(args.dynamic_steps)]
     cmd += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
         args.solver, [])
+    cmd += args.petsc_args
     t = time.perf_counter()
     res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
                          timeout=args.timeout)
@@ -218,6 +254,7 @@ def main():
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--divisions", type=int, nargs=2, help=argparse.SUPPRESS)
     args, petsc_args = ap.parse_known_args()
+    args.petsc_args = petsc_args
     if args.worker:
         import petsc4py
         petsc4py.init([sys.argv[0]] + petsc_args)
