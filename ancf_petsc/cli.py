@@ -93,6 +93,11 @@ def _prepare(args, petsc_args, default_out, side_files=lambda out, scene: (), mo
                            modal=modal)
     if problem:
         return _fail(problem, 2)
+    if scene.data["parallel"]["partition"] == "graph" and _world().size > 1:
+        from .assembly.mesh_partition import partitioner_problem
+        problem = partitioner_problem()
+        if problem:
+            return _fail(f"scene error at 'parallel.partition': {problem}", 2)
     out = args.out or default_out(scene)
     problem = _world().bcast(_check_out(out, side_files(out, scene), scene)
                              if _rank() == 0 else None)
@@ -151,6 +156,7 @@ def run(args, petsc_args) -> int:
 
     comm = PETSc.COMM_WORLD
     model = build_model(scene, comm)
+    _report_partition(model)
     integ = make_integrator(model, scene.data["integrator"])
     stream = _open_stream(args, out, scene, integ)
     if isinstance(stream, int):
@@ -161,6 +167,20 @@ def run(args, petsc_args) -> int:
         if stream is not None:
             stream.abandon(f"internal error: {type(exc).__name__}: {exc}")
         raise
+
+
+def _report_partition(model):
+    """One line on rank 0 (standard error) saying what the element partition costs, when
+    there is one (more than one rank)."""
+    from .assembly.mesh_partition import partition_report
+
+    rep = partition_report(model.dofmap)
+    if _rank() == 0 and model.comm.getSize() > 1:
+        print(f"ancf-petsc: partition {rep['partition']} ({rep['partitioner']}) over "
+              f"{model.comm.getSize()} ranks: edge cut {rep['edge_cut']} of "
+              f"{rep['dual_graph_edges']} dual-graph edges, ghost fraction max "
+              f"{rep['ghost_fraction_max']:.4g}, total {rep['ghost_fraction_total']:.4g}",
+              file=sys.stderr, flush=True)
 
 
 def _read_restart(path, scene):
@@ -282,7 +302,8 @@ def _integrate(args, scene, model, integ, stream, out, restart=None) -> int:
         summary = {"method": settings["method"], "ranks": comm.getSize(), "complete": False,
                    "reason": reason, "wall_time_s": time.perf_counter() - t0,
                    "steps_accepted": rec.steps_accepted, "t_final": rec.t_last}
-    summary.update(scene=scene.name, terms=model.term_names)
+    from .assembly.mesh_partition import partition_report
+    summary.update(scene=scene.name, terms=model.term_names, **partition_report(model.dofmap))
     if restart is not None:
         summary.update(restarted_from=os.path.abspath(args.restart), restart_t=t_start,
                        restart_exact=integ.restart_caveat() is None)
@@ -343,6 +364,7 @@ def modes(args, petsc_args) -> int:
     t0 = time.perf_counter()
     comm = PETSc.COMM_WORLD
     model = build_model(scene, comm)
+    _report_partition(model)
     x, _ = model.initial_state()
     if args.at == "static":
         from .scene.schema import INTEGRATOR
@@ -366,6 +388,8 @@ def modes(args, petsc_args) -> int:
                    "damping_ratio": [float(z) for z in res["damping_ratio"]],
                    "cross_section_fraction": [float(c) for c in res["cross_section_fraction"]],
                    "wall_time_s": time.perf_counter() - t0}
+        from .assembly.mesh_partition import partition_report
+        summary.update(partition_report(model.dofmap))
         if not args.quiet_table:
             print(f"{'mode':>4} {'f [Hz]':>14} {'zeta':>10} {'cross-section':>14}")
             for k, (f, z, c) in enumerate(zip(res["frequency_hz"], res["damping_ratio"],

@@ -282,26 +282,26 @@ class Model:
         nodes = dm.local_nodes[owned]
         r = self.e_loc.reshape(-1, dpn)[owned, :vdim]
         internal = {t.block.name: t for t in self.terms if hasattr(t, "G") and t.kind == "internal"}
-        cells, first, offset = [], [], 0
+        cells, ids, offset = [], [], 0
         for k, (name, _, conn) in enumerate(self.field_cells()):
-            sl = dm.partition.el_slices[k]
+            els = dm.partition.elements[k]          # this rank's cells (body element ids)
             term = internal[name]
             out = np.zeros((len(term.block), 2))
             if len(out):
                 MEASURES[vdim](self.e_loc.reshape(-1, vdim), term.block.conn_nv, term.G,
                                term.wdet, out)
             cells.append(out)
-            first.append(offset + sl.start)
+            ids.append(offset + els)
             offset += len(conn)
-        parts = self.comm.tompi4py().gather((nodes, r, first, cells), root=0)
+        parts = self.comm.tompi4py().gather((nodes, r, ids, cells), root=0)
         if parts is None:
             return None
         positions = np.full((dm.n_nodes, vdim), np.nan)
         measures = np.full((offset, 2), np.nan)
-        for nodes, r, first, cells in parts:
+        for nodes, r, ids, cells in parts:
             positions[nodes] = r
-            for f, c in zip(first, cells):
-                measures[f: f + len(c)] = c
+            for i, c in zip(ids, cells):
+                measures[i] = c
         return positions, measures
 
     def jacobian_values(self, t, x, xdot, shift_v: float, shift_a: float) -> np.ndarray:

@@ -19,18 +19,24 @@ the model and measures, every figure the maximum over the ranks:
 * ``memory_mb_per_rank``: the peak resident memory of a rank (getrusage), and
   ``memory_kb_per_plate``: the growth of the peak over the resident memory before
   build_model (the interpreter, PETSc, numba: ~200 MB a rank), summed over the ranks, per
-  plate.
+  plate;
+* the element partition (``--partition blocks|graph``, the scene's ``[parallel] partition``;
+  default blocks): ``edge_cut`` (dual-graph edges between elements of different ranks),
+  ``ghost_fraction`` (ghost / owned coordinates, the largest over the ranks) and
+  ``ghost_fraction_total`` (summed over the ranks), all 0 on one rank.
 
 The solver is the package's default by size unless ``--solver direct|iterative`` (which
 passes ``-ancf_pc_type lu`` or ``-ancf_ksp_type gmres``). Writes PNG plots into ``--out-dir``
 (time per plate vs plates; whole-step speedup vs ranks) and the full record as JSON there;
-the last line of standard output is JSON {"plates", "ranks", "setup_s", "residual_s",
-"jacobian_s", "solve_s", "step_s", "memory_mb_per_rank", "ksp_iterations", ...}, each
+the last line of standard output is JSON {"plates", "ranks", "partition", "setup_s",
+"residual_s", "jacobian_s", "solve_s", "step_s", "memory_mb_per_rank", "ksp_iterations",
+"edge_cut", "ghost_fraction", ...}, each
 per-figure entry mapping a rank count (a string) to a list over ``plates`` (null where a
 run failed).
 
     python scripts/scaling_study.py --quick                # 10^3, 10^4 plates on 1 and 2 ranks
     python scripts/scaling_study.py --ranks 1 2 4          # 10^3 ... 10^5
+    python scripts/scaling_study.py --quick --ranks 2 --partition graph    # PT-Scotch
 """
 
 from __future__ import annotations
@@ -47,7 +53,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
 DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200)}
 FIGURES = ("setup_s", "residual_s", "jacobian_s", "solve_s", "step_s", "dynamic_step_s",
-           "memory_mb_per_rank", "memory_kb_per_plate", "ksp_iterations", "free_coordinates")
+           "memory_mb_per_rank", "memory_kb_per_plate", "ksp_iterations", "free_coordinates",
+           "edge_cut", "ghost_fraction", "ghost_fraction_total")
 
 
 # ------------------------------------------------------------------ worker (under mpirun)
@@ -64,7 +71,7 @@ def worker(args) -> dict:
     comm = PETSc.COMM_WORLD
     mpi = comm.tompi4py()
     n, m = args.divisions
-    over = [f"bodies.tire.divisions=[{n},{m}]"]
+    over = [f"bodies.tire.divisions=[{n},{m}]", f"parallel.partition={args.partition}"]
     scene = load_scene(SCENE, over)
 
     def tmax(t):
@@ -120,7 +127,11 @@ def worker(args) -> dict:
     peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     peaks = mpi.allgather(peak_kb)
     grown = sum(mpi.allgather(peak_kb - base_kb))
+    quality = model.dofmap.partition_quality
     return {"plates": n * m, "ranks": comm.getSize(), "free_coordinates": model.dofmap.n_global,
+            "partition": args.partition, "partitioner": model.dofmap.partitioner,
+            "edge_cut": quality.edge_cut, "ghost_fraction": quality.ghost_fraction_max,
+            "ghost_fraction_total": quality.ghost_fraction_total,
             "setup_s": setup, "residual_s": residual, "jacobian_s": jacobian,
             "solve_s": lin / newton, "step_s": static_wall / newton,
             "newton_iterations": stats.newton_iterations, "ksp_iterations": ksp_its,
@@ -151,9 +162,9 @@ def run_one(plates, ranks, args) -> dict | None:
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     cmd = ["mpirun", "-n", str(ranks), sys.executable, __file__, "--worker", "--divisions",
            str(n), str(m), "--repeats", str(args.repeats), "--dynamic-steps",
-           str(args.dynamic_steps)]
+           str(args.dynamic_steps), "--partition", args.partition]
     cmd += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
-        args.solver, [])
+        args.solver, []) + args.petsc_args                # e.g. -ancf_partition_mat_partitioning_*
     t = time.perf_counter()
     res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
                          timeout=args.timeout)
@@ -211,6 +222,9 @@ def main():
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--plates", type=int, nargs="+", choices=sorted(DIVISIONS))
     ap.add_argument("--solver", choices=("default", "direct", "iterative"), default="default")
+    ap.add_argument("--partition", choices=("blocks", "graph"), default="blocks",
+                    help="element partition ([parallel] partition; graph: PT-Scotch unless "
+                         "-ancf_partition_mat_partitioning_type says otherwise)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dynamic-steps", type=int, default=2)
     ap.add_argument("--timeout", type=float, default=3600.0)
@@ -218,6 +232,7 @@ def main():
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--divisions", type=int, nargs=2, help=argparse.SUPPRESS)
     args, petsc_args = ap.parse_known_args()
+    args.petsc_args = petsc_args                         # PETSc options, passed to the workers
     if args.worker:
         import petsc4py
         petsc4py.init([sys.argv[0]] + petsc_args)
@@ -240,8 +255,12 @@ def main():
                       f"jacobian {x['jacobian_s'] * 1e3:.1f} ms, solve {x['solve_s']:.2f} s "
                       f"({x['linear_solver']}, {x['ksp_iterations']:.1f} its), step "
                       f"{x['step_s']:.2f} s, {x['memory_mb_per_rank']:.0f} MB/rank, "
-                      f"{x['memory_kb_per_plate']:.0f} KB/plate", file=sys.stderr, flush=True)
-    record = {"plates": plates, "ranks": args.ranks, "solver": args.solver}
+                      f"{x['memory_kb_per_plate']:.0f} KB/plate, {x['partitioner']} "
+                      f"partition: edge cut {x['edge_cut']}, ghost fraction "
+                      f"{x['ghost_fraction']:.4f} (max), {x['ghost_fraction_total']:.4f} "
+                      "(total)", file=sys.stderr, flush=True)
+    record = {"plates": plates, "ranks": args.ranks, "solver": args.solver,
+              "partition": args.partition}
     for key in FIGURES:
         record[key] = {str(r): [None if runs[(p, r)] is None else runs[(p, r)][key]
                                 for p in plates] for r in args.ranks}

@@ -12,7 +12,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from ..elements.connectivity import node_vector_connectivity
-from .partition import Partition, build_partition
+from .mesh_partition import partition_mesh
 from .scatter import gather_free, scatter_add
 
 INT = PETSc.IntType
@@ -51,19 +51,22 @@ class DofMap:
         partition; each group lives on the rank owning its first node (all its nodes must be
         local there), so a node block is assembled exactly once. They follow the element
         blocks in ``blocks``, in the COO pattern and in :meth:`block_offsets`.
+    partition : element partition, "blocks" (contiguous) or "graph" (:mod:`.mesh_partition`);
+        ``partition_quality`` and ``partitioner`` say what it costs and what made it.
     """
 
     def __init__(self, comm, blocks: dict, n_nodes: int, dofs_per_node: int,
-                 vectors_per_node: int, fixed: np.ndarray, node_blocks: dict | None = None):
+                 vectors_per_node: int, fixed: np.ndarray, node_blocks: dict | None = None,
+                 partition: str = "blocks"):
         self.comm = comm
         self.dofs_per_node = dofs_per_node
         self.vectors_per_node = vectors_per_node
         self.vdim = dofs_per_node // vectors_per_node
         self.n_nodes = n_nodes
         names = list(blocks)
-        part: Partition = build_partition([blocks[n] for n in names], n_nodes, dofs_per_node,
-                                          fixed, comm.getRank(), comm.getSize())
-        self.partition = part
+        part, self.partition_quality, self.partitioner = partition_mesh(
+            comm, [blocks[n] for n in names], n_nodes, dofs_per_node, fixed, partition)
+        self.partition, self.partition_method = part, partition
         self.rstart, self.rend = int(part.ranges[part.rank]), int(part.ranges[part.rank + 1])
         self.n_owned, self.n_global = part.n_owned, part.n_global
         self.local_nodes = part.local_nodes
@@ -88,8 +91,8 @@ class DofMap:
         whole = bool(np.all(vec_fixed.all(axis=1) | ~vec_fixed.any(axis=1)))
         self.block_size = self.vdim if whole else 1
         self.blocks = {}
-        for n, sl in zip(names, part.el_slices):
-            conn_l = np.searchsorted(self.local_nodes, np.asarray(blocks[n])[sl])
+        for n, els in zip(names, part.elements):
+            conn_l = np.searchsorted(self.local_nodes, np.asarray(blocks[n])[els])
             self.blocks[n] = ElementBlock(n, conn_l, dpn, vectors_per_node, self.eq_loc)
         self.node_block_names = []
         for n, groups in (node_blocks or {}).items():

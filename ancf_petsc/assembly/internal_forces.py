@@ -24,10 +24,11 @@ class InternalForces(ElementTerm):
     tangent_event = PETSc.Log.Event("ANCF_QintTangent")
 
     def __init__(self, name, block, G, wdet, law: int, params, vdim: int, kernels=elastic3d,
-                 first_element: int = 0, stretch_range=(0.0, np.inf)):
+                 elements=None, stretch_range=(0.0, np.inf)):
         super().__init__(name, block, vdim)
         self.stretch_range = (float(stretch_range[0]), float(stretch_range[1]))
-        self.first_element = int(first_element)   # body element index of local element 0
+        # body element id of each local element (the rank's elements of the partition)
+        self.elements = np.arange(len(block)) if elements is None else np.asarray(elements)
         self.kernels = kernels            # kernels.elastic3d or kernels.elastic2d (planar)
         self.G, self.wdet = G, wdet
         self.law, self.params = law, np.asarray(params, dtype=float)
@@ -44,7 +45,7 @@ class InternalForces(ElementTerm):
         (:mod:`ancf_petsc.kernels.inversion`)."""
         found = inversion.extremes(e_loc.reshape(-1, self.vdim), self.block.conn_nv, self.G,
                                    self.stretch_range)
-        return tuple((v, self.first_element + el if el >= 0 else -1) for v, el in found)
+        return tuple((v, int(self.elements[el]) if el >= 0 else -1) for v, el in found)
 
     def add_element_tangents(self, t, e_nv, edot_nv, shift_v, K):
         """K += ∂Q_int/∂e (no rate dependence)."""

@@ -17,9 +17,10 @@ recorded so far (``/time``, ``/probes/<name>``, ...), so that a restarted run's 
 the whole history.
 
 A restart must use the same scene: :func:`scene_hash` is the SHA-256 of the validated scene
-without ``integrator.t_end`` and the ``[output]`` table (a run may be continued beyond its
-first t_end, into another result file); anything else (a material, a step size, a PETSc
-option) makes :func:`read_checkpoint` refuse the checkpoint with a :class:`CheckpointError`
+without ``integrator.t_end``, the ``[output]`` table (a run may be continued beyond its
+first t_end, into another result file) and the ``[parallel]`` table (the state does not
+depend on the partition, as it does not on the number of ranks); anything else (a
+material, a step size, a PETSc option) makes :func:`read_checkpoint` refuse the checkpoint with a :class:`CheckpointError`
 naming what differs (the CLI exits 2).
 """
 
@@ -55,13 +56,13 @@ def checkpoint_path(out: str, output: dict) -> str:
 
 
 def _hashed_part(data: dict) -> dict:
-    d = copy.deepcopy({k: v for k, v in data.items() if k != "output"})
+    d = copy.deepcopy({k: v for k, v in data.items() if k not in ("output", "parallel")})
     d.get("integrator", {}).pop("t_end", None)
     return d
 
 
 def scene_hash(scene) -> str:
-    """SHA-256 of the validated scene without integrator.t_end and [output]."""
+    """SHA-256 of the validated scene without integrator.t_end, [output] and [parallel]."""
     text = json.dumps(_hashed_part(scene.data), sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -58,7 +58,8 @@ def build_model(scene, comm) -> Model:
             fixed[(g[:, None] * dpn + offs).ravel()] = True
 
     dofmap = DofMap(comm, {b.name: b.conn + b.node_offset for b in flex}, n_nodes, dpn, vpn, fixed,
-                    node_blocks={b.name: b.conn + b.node_offset for b in rigid})
+                    node_blocks={b.name: b.conn + b.node_offset for b in rigid},
+                    partition=data["parallel"]["partition"])
 
     terms, mbar, weights = [], {}, {}
     for b in rigid:                      # reference-node mass and gravity weights (owner rank)
@@ -70,16 +71,16 @@ def build_model(scene, comm) -> Model:
         if "gravity" in data and here:   # only where the node block lives (no empty blocks)
             weights[b.name] = reference_node.gravity_weights(t["mass"], com, vdim)[None]
     for k, b in enumerate(flex):
-        sl = dofmap.partition.el_slices[k]
+        els = dofmap.partition.elements[k]      # this rank's elements (body element ids)
         mesh = b.mesh
-        e0_el = b.element.element_vectors(b.nodes_e0, b.conn[sl])
-        geom = mesh.geometry(sl)
+        e0_el = b.element.element_vectors(b.nodes_e0, b.conn[els])
+        geom = mesh.geometry(els)
         G, wdet = b.element.reference_data(e0_el, rule=mesh.rule, **geom)
         plane = b.table.get("plane")            # planar elements only
         law, params = kernel_law(b.material, plane)
         terms.append(InternalForces(f"internal:{b.name}:{b.material['law']}", dofmap.blocks[b.name],
                                     G, wdet, law, params, vdim, ELASTIC[vdim],
-                                    first_element=sl.start,
+                                    elements=els,
                                     stretch_range=b.material["stretch_range"]))
         damping = damping_law(b.material, plane)
         if damping is not None:
@@ -227,9 +228,10 @@ def add_point_mass(bodies, body, node, m, dofmap, mbar, weights):
     """
     el, slot = np.argwhere(body.conn == node)[0]
     k = [b.name for b in bodies].index(body.name)       # index among the element blocks
-    sl = dofmap.partition.el_slices[k]
-    if sl.start <= el < sl.stop:
+    els = dofmap.partition.elements[k]                  # sorted body element ids
+    i = int(np.searchsorted(els, el))
+    if i < els.size and els[i] == el:
         a = slot * body.element.VECTORS_PER_NODE
-        mbar[body.name][el - sl.start, a, a] += m
+        mbar[body.name][i, a, a] += m
         if weights is not None:
-            weights[body.name][el - sl.start, a] += m
+            weights[body.name][i, a] += m

@@ -19,7 +19,7 @@ class Mesh:
     element: object
     nodes_e0: np.ndarray
     conn: np.ndarray
-    geometry: Callable[[slice], dict]       # element-geometry keywords of an element slice
+    geometry: Callable[[object], dict]      # element-geometry keywords of elements (slice or ids)
     rule: tuple
     extra: dict | None = None               # e.g. plate sizes/thickness for face loads
 

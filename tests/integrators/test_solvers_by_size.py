@@ -154,4 +154,32 @@ def test_scaling_study_reports_every_figure(tmp_path):
                 "memory_mb_per_rank", "ksp_iterations"):
         assert len(out[key]["1"]) == 1 and out[key]["1"][0] > 0, key
     assert out["linear_solver"]["1"] == ["iterative"] and out["ksp_iterations"]["1"][0] > 1
+    assert out["partition"] == "blocks"
+    assert out["edge_cut"]["1"] == [0] and out["ghost_fraction"]["1"] == [0.0]
     assert (tmp_path / "scaling_study.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
+def test_scaling_study_reports_the_graph_partition(tmp_path):
+    """--partition graph on 2 ranks: the edge cut and ghost fraction maps of the JSON line."""
+    import os
+    import subprocess
+    import sys
+
+    from ancf_petsc.assembly.mesh_partition import available
+    from conftest import ROOT
+
+    if not available("ptscotch"):
+        pytest.skip("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'); "
+                    "scripts/setup.sh builds PETSc with it")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "scaling_study.py"), "--plates",
+                          "96", "--ranks", "2", "--dynamic-steps", "0", "--repeats", "1",
+                          "--partition", "graph", "--out-dir", str(tmp_path)],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["partition"] == "graph" and out["ranks"] == [2]
+    assert 0 < out["edge_cut"]["2"][0] < 2 * 24 * 4 - 24          # the 24 x 4 tire's edges
+    assert out["ghost_fraction"]["2"][0] >= out["ghost_fraction_total"]["2"][0] > 0

@@ -2,7 +2,7 @@
 
 One module per section: :mod:`.materials`, :mod:`.bodies` (and point masses),
 :mod:`.constraints`, :mod:`.loads` (and gravity, initial velocities),
-:mod:`.integrator`, :mod:`.probes`; ``[scene]`` and ``[output]`` are here.
+:mod:`.integrator`, :mod:`.probes`; ``[scene]``, ``[parallel]`` and ``[output]`` are here.
 To extend the schema (a new material law, element, constraint, load or
 integrator), add a :class:`~..spec.Variant` to the ``variants`` of the
 section's table; the validator, the documentation (``docs/scene.md``,
@@ -13,7 +13,7 @@ up from here. Node references (counts, node sets, coordinate names) live in
 
 from __future__ import annotations
 
-from ..checks import POSITIVE, at_least
+from ..checks import POSITIVE, at_least, one_of
 from ..kinds import BOOL, FIELDS, FLOAT, IDENT, INT, STRING
 from ..spec import OPTIONAL, Computed, Field, Section, Table
 from .bodies import BODY, POINT_MASS
@@ -56,6 +56,20 @@ OUTPUT = Table(fields=(
           "(a time series ParaView opens). Omitted: no fields.", default=OPTIONAL),
 ))
 
+# --------------------------------------------------------------- [parallel]
+PARALLEL = Table(fields=(
+    Field("partition", STRING, "How the elements are distributed over the MPI ranks: "
+          "'blocks' (the elements of every body split into contiguous ranges of element ids: "
+          "what the generated structured meshes want, their ids run along the mesh) or "
+          "'graph' (the element dual graph, elements adjacent when they share an edge "
+          "(plates) or a node (beams), partitioned by PETSc's MatPartitioning: PT-Scotch "
+          "unless -ancf_partition_mat_partitioning_type names another partitioner of the "
+          "PETSc build). The results do not depend on it (to round-off); the run summary "
+          "and the result file report it (partition, partitioner, edge_cut, "
+          "dual_graph_edges, ghost_fraction_max, ghost_fraction_total). On one rank "
+          "nothing is partitioned.", default="blocks", check=one_of("blocks", "graph")),
+))
+
 # ---------------------------------------------------------------- sections
 SECTIONS: tuple[Section, ...] = (
     Section("scene", "table", SCENE, "Identification of the scene."),
@@ -77,6 +91,8 @@ SECTIONS: tuple[Section, ...] = (
             "(absent: no gravity, and no `gravity` key in the data).", if_absent="omit"),
     Section("integrator", "table", INTEGRATOR, "Time integration or static solution."),
     Section("probes", "array", PROBE, "Recorded quantities.", if_absent="empty"),
+    Section("parallel", "table", PARALLEL, "Distribution over MPI ranks.",
+            if_absent="defaults"),
     Section("output", "table", OUTPUT, "Result file.", if_absent="defaults"),
 )
 """Top-level sections, in validation order (``scene`` first: defaults use it)."""

@@ -1,0 +1,104 @@
+"""The partition of a mesh over the ranks (assembly.mesh_partition): the MatPartitioning of the
+element dual graph through a MATMPIADJ, every element on exactly one rank, the reported
+ghosts equal to the ghosted Vecs' ones. Collective-safe: serial and under ``mpirun -n 2``."""
+
+import numpy as np
+import pytest
+from petsc4py import PETSc
+
+from ancf_petsc.assembly.dofmap import DofMap
+from ancf_petsc.assembly.mesh_partition import (PREFIX, available, graph_element_ranks,
+                                                partition_mesh, partition_report)
+from ancf_petsc.assembly.partition import dual_graph
+from ancf_petsc.elements import plate_meshes
+
+NO_PTSCOTCH = ("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'); "
+               "scripts/setup.sh builds PETSc with it")
+needs_ptscotch = pytest.mark.skipif(not available("ptscotch"), reason=NO_PTSCOTCH)
+
+
+def tire_and_beam():
+    """A generated tire (24 x 4 plates) and a 10-element chain of another body."""
+    _, tire, _, _ = plate_meshes.tire(0.279, 1.054, 0.5715, 24, 4, 0.01, 0.02)
+    n_tire = int(tire.max()) + 1
+    beam = n_tire + np.stack([np.arange(10), np.arange(1, 11)], axis=1)
+    return [tire, beam], n_tire + 11
+
+
+def all_elements(part):
+    """Every rank's element ids of every block, concatenated over the ranks (on every rank)."""
+    mpi = PETSc.COMM_WORLD.tompi4py()
+    return [np.concatenate(mpi.allgather(e)) for e in part.elements]
+
+
+class Option:
+    """A PETSc option set for the duration of a ``with`` block."""
+
+    def __init__(self, name, value):
+        self.name, self.value = name, value
+
+    def __enter__(self):
+        PETSc.Options()[self.name] = self.value
+
+    def __exit__(self, *exc):
+        PETSc.Options().delValue(self.name)
+
+
+def test_matmpiadj_plumbing_with_the_average_partitioner():
+    """The dual graph through MATMPIADJ and MatPartitioning ('average': in every PETSc):
+    one part per vertex, the same answer on every rank, all ranks used."""
+    comm = PETSc.COMM_WORLD
+    blocks, _ = tire_and_beam()
+    graph = dual_graph(blocks)
+    with Option(PREFIX + "mat_partitioning_type", "average"):
+        ranks = graph_element_ranks(comm, graph)
+    assert ranks.shape == (graph[0].size - 1,)
+    assert set(ranks) == set(range(comm.getSize()))
+    assert all(np.array_equal(g, ranks) for g in comm.tompi4py().allgather(ranks))
+
+
+@needs_ptscotch
+def test_graph_partition_assigns_every_element_once():
+    comm = PETSc.COMM_WORLD
+    size = comm.getSize()
+    blocks, n_nodes = tire_and_beam()
+    fixed = np.zeros(n_nodes * 12, bool)
+    part, quality, name = partition_mesh(comm, blocks, n_nodes, 12, fixed, "graph")
+    for conn, got in zip(blocks, all_elements(part)):
+        assert sorted(got) == list(range(len(conn)))
+    counts = np.bincount(np.concatenate(part.el_ranks), minlength=size)
+    assert counts.max() <= 1.1 * counts.sum() / size            # balanced (PT-Scotch: 1%)
+    assert name == ("ptscotch" if size > 1 else "contiguous")
+    if size == 1:
+        assert quality.edge_cut == 0 and quality.ghost_fraction_max == 0.0
+
+
+@pytest.mark.parametrize("method", ["blocks", "graph"])
+def test_reported_ghosts_are_the_dofmaps(method):
+    """The quality's per-rank ghosts and owned coordinates are the ghosted Vec's; a clamped
+    bead row is no ghost."""
+    if method == "graph" and not available("ptscotch"):
+        pytest.skip(NO_PTSCOTCH)
+    comm = PETSc.COMM_WORLD
+    blocks, n_nodes = tire_and_beam()
+    fixed = np.zeros((n_nodes, 12), bool)
+    fixed[:24] = True                                         # one bead row of the tire
+    dm = DofMap(comm, {"tire": blocks[0], "beam": blocks[1]}, n_nodes, 12, 4, fixed.ravel(),
+                partition=method)
+    q, r = dm.partition_quality, comm.getRank()
+    assert q.ghost[r] == dm.ghosts.size and q.owned[r] == dm.n_owned
+    assert q.edges == (2 * 24 * 4 - 24) + 9
+    for conn, got in zip(blocks, all_elements(dm.partition)):
+        assert sorted(got) == list(range(len(conn)))
+    rep = partition_report(dm)
+    assert rep["partition"] == method and rep["dual_graph_edges"] == q.edges
+    if comm.getSize() == 1:
+        assert rep["edge_cut"] == 0 and rep["ghost_fraction_total"] == 0.0
+    else:
+        assert 0 < rep["edge_cut"] < q.edges
+        assert rep["ghost_fraction_max"] >= rep["ghost_fraction_total"] > 0.0
+
+
+def test_unknown_partition_method_is_refused():
+    with pytest.raises(ValueError, match="one of blocks, graph"):
+        partition_mesh(PETSc.COMM_WORLD, [np.array([[0, 1]])], 2, 1, np.zeros(2, bool), "metis")
