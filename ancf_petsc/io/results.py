@@ -3,7 +3,10 @@
 Layout of a run's result: ``/time`` (nt), ``/probes/<name>`` (nt × k, attributes ``columns``,
 ``quantity``, ``node``, ``unit``), ``/integrator/<key>`` (the integrator's step log, if any),
 ``/energy/<quantity>`` and ``/momentum/{linear, angular}`` (``[output] energy``, ``momentum``),
-and file attributes: every key of the run summary, ``summary_json``, ``complete`` (true;
+and file attributes: every key of the run summary (among them the element partition's:
+``partition``, ``partitioner``, ``edge_cut``, ``dual_graph_edges``, ``ghost_fraction_max``,
+``ghost_fraction_total``, :func:`..assembly.mesh_partition.partition_report`),
+``summary_json``, ``complete`` (true;
 false with a ``reason`` in a partial file, :mod:`.stream`), the provenance
 (:func:`provenance_attributes`: ``scene_text`` with its overrides, ``scene_source``,
 ``scene_overrides``, ``command``, versions, creation time) and ``integrator_parameters``.

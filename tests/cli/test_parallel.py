@@ -129,3 +129,35 @@ def test_bad_partition_value_is_refused(shared_tmp, capsys):
     if world().rank == 0:
         assert "parallel.partition" in err and "'blocks', 'graph'" in err
     assert not out.exists()
+
+
+@pytest.mark.skipif(not available("ptscotch"), reason=NO_PTSCOTCH)
+@spawns_mpirun
+def test_partition_study_reports_both_partitions():
+    """scripts/partition_study.py on the 96-plate tire, 2 ranks: the JSON last line, the
+    graph partition no worse than the blocks (24 edges: a tread ring from the beads)."""
+    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "partition_study.py"),
+                          "--plates", "96", "--ranks", "2"], cwd=ROOT,
+                         env=dict(ENV, PYTHONPATH=str(ROOT)), capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    runs = json.loads(res.stdout.strip().splitlines()[-1])["runs"]
+    by = {r["partition"]: r for r in runs}
+    assert set(by) == {"blocks", "graph"} and by["graph"]["partitioner"] == "ptscotch"
+    assert by["blocks"]["edge_cut"] == 24 and 0 < by["graph"]["edge_cut"] <= 24
+    for r in runs:
+        assert r["ranks"] == 2 and r["setup_s"] > 0 and r["partition_s"] > 0
+        assert r["ghost"][0] == 0 and sum(r["owned"]) == 12 * 24 * 3    # 3 free node rings
+
+
+def test_checkpoints_do_not_depend_on_the_partition():
+    """A checkpoint of a run with one partition restarts with the other (the state is
+    partition-independent, as it is rank-count independent): [parallel] is not hashed."""
+    from ancf_petsc.io.checkpoint import scene_hash
+    from ancf_petsc.scene import load_scene
+
+    a = load_scene(example("cantilever_static.toml"), [])
+    b = load_scene(example("cantilever_static.toml"), ["parallel.partition=graph"])
+    c = load_scene(example("cantilever_static.toml"), ["integrator.dt=0.5"])
+    assert a.data["parallel"] == {"partition": "blocks"}
+    assert scene_hash(a) == scene_hash(b) != scene_hash(c)
