@@ -63,3 +63,13 @@ def shared_tmp(tmp_path):
 
 def example(name: str) -> pathlib.Path:
     return EXAMPLES / name
+
+
+NO_PTSCOTCH = ("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'), which the "
+               "graph partition needs; scripts/setup.sh builds PETSc with it")
+
+
+def has_ptscotch() -> bool:
+    """Whether this PETSc build has PT-Scotch behind MatPartitioning."""
+    from ancf_petsc.assembly.mesh_partition import available
+    return available("ptscotch")

@@ -7,14 +7,13 @@ import pytest
 from petsc4py import PETSc
 
 from ancf_petsc.assembly.dofmap import DofMap
-from ancf_petsc.assembly.mesh_partition import (PREFIX, available, graph_element_ranks,
-                                                partition_mesh, partition_report)
+from ancf_petsc.assembly.mesh_partition import (PREFIX, graph_element_ranks, partition_mesh,
+                                                partition_report)
 from ancf_petsc.assembly.partition import dual_graph
 from ancf_petsc.elements import plate_meshes
+from conftest import NO_PTSCOTCH, has_ptscotch
 
-NO_PTSCOTCH = ("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'); "
-               "scripts/setup.sh builds PETSc with it")
-needs_ptscotch = pytest.mark.skipif(not available("ptscotch"), reason=NO_PTSCOTCH)
+needs_ptscotch = pytest.mark.skipif(not has_ptscotch(), reason=NO_PTSCOTCH)
 
 
 def tire_and_beam():
@@ -77,7 +76,7 @@ def test_graph_partition_assigns_every_element_once():
 def test_reported_ghosts_are_the_dofmaps(method):
     """The quality's per-rank ghosts and owned coordinates are the ghosted Vec's; a clamped
     bead row is no ghost."""
-    if method == "graph" and not available("ptscotch"):
+    if method == "graph" and not has_ptscotch():
         pytest.skip(NO_PTSCOTCH)
     comm = PETSc.COMM_WORLD
     blocks, n_nodes = tire_and_beam()

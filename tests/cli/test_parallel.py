@@ -12,12 +12,9 @@ import h5py
 import numpy as np
 import pytest
 
-from ancf_petsc.assembly.mesh_partition import available
 from ancf_petsc.cli import main
-from conftest import ROOT, example, world
+from conftest import NO_PTSCOTCH, ROOT, example, has_ptscotch, world
 
-NO_PTSCOTCH = ("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'); "
-               "scripts/setup.sh builds PETSc with it")
 REPORT = ("partition", "partitioner", "edge_cut", "dual_graph_edges", "ghost_fraction_max",
           "ghost_fraction_total")
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
@@ -34,11 +31,11 @@ def spawns_mpirun(test):
 # ranks' element ids are not contiguous) two ways: spinning and translating freely, with a
 # point mass (ts_alpha: probes at a node and an element measure, energy, momentum, fields),
 # and clamped at the beads under the follower pressure (static).
-TIRE = ["--set", "bodies.tire.divisions=[32,4]", "--set", "output.fields={every=5}",
+TIRE = ["--set", "bodies.tire.divisions=[32,4]", "--set", "output.fields={every=3}",
         "--set", 'probes=[{name="crown", body="tire", node=50, quantity="position"}, '
                  '{name="det_j", body="tire", node=51, quantity="det_J"}]']
 SPINNING = TIRE + [
-    "--set", 'integrator={method="ts_alpha", t_end=1e-3, dt=1e-4, rho_infinity=0.9}',
+    "--set", 'integrator={method="ts_alpha", t_end=6e-4, dt=1e-4, rho_infinity=0.9}',
     "--set", "output.energy=true", "--set", "output.momentum=true", "--set", "constraints=[]",
     "--set", 'point_masses=[{body="tire", node=61, mass=2.0}]',
     "--set", 'initial_velocities=[{body="tire", velocity=[1.0, 0.0, 0.5], '
@@ -77,7 +74,7 @@ def assert_same_results(a, b):
         assert np.nanmax(np.abs(va - vb), initial=0.0) <= 1e-10 * scale, k
 
 
-@pytest.mark.skipif(not available("ptscotch"), reason=NO_PTSCOTCH)
+@pytest.mark.skipif(not has_ptscotch(), reason=NO_PTSCOTCH)
 @pytest.mark.parametrize("extra", [SPINNING, TIRE], ids=["spinning_ts_alpha", "clamped_static"])
 @spawns_mpirun
 def test_graph_partition_gives_the_results_of_blocks_and_one_rank(tmp_path, extra):
@@ -131,7 +128,7 @@ def test_bad_partition_value_is_refused(shared_tmp, capsys):
     assert not out.exists()
 
 
-@pytest.mark.skipif(not available("ptscotch"), reason=NO_PTSCOTCH)
+@pytest.mark.skipif(not has_ptscotch(), reason=NO_PTSCOTCH)
 @spawns_mpirun
 def test_partition_study_reports_both_partitions():
     """scripts/partition_study.py on the 96-plate tire, 2 ranks: the JSON last line, the

@@ -167,12 +167,10 @@ def test_scaling_study_reports_the_graph_partition(tmp_path):
     import subprocess
     import sys
 
-    from ancf_petsc.assembly.mesh_partition import available
-    from conftest import ROOT
+    from conftest import NO_PTSCOTCH, ROOT, has_ptscotch
 
-    if not available("ptscotch"):
-        pytest.skip("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'); "
-                    "scripts/setup.sh builds PETSc with it")
+    if not has_ptscotch():
+        pytest.skip(NO_PTSCOTCH)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     res = subprocess.run([sys.executable, str(ROOT / "scripts" / "scaling_study.py"), "--plates",
                           "96", "--ranks", "2", "--dynamic-steps", "0", "--repeats", "1",
