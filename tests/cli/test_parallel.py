@@ -59,7 +59,9 @@ def datasets(path):
 
 def assert_same_results(a, b):
     """Every dataset equal: integers exactly, floats to 1e-10 of the largest value of the
-    dataset (energies: of the largest energy, the total being a difference of them)."""
+    dataset; energies of the largest energy (the total is a difference of them); the
+    dimensionless element measures (det J, strain norm) of max(1, largest value): a strain
+    of 1e-5 from J^T J - I carries an absolute round-off of ~1e-15."""
     assert set(a) == set(b)
     energy = max((np.abs(v).max() for k, v in a.items() if k.startswith("energy/") and v.size),
                  default=0.0)
@@ -69,7 +71,11 @@ def assert_same_results(a, b):
         if va.dtype.kind != "f":
             assert np.array_equal(va, vb), k
             continue
-        scale = energy if k.startswith("energy/") else np.nanmax(np.abs(va), initial=0.0)
+        scale = np.nanmax(np.abs(va), initial=0.0)
+        if k.startswith("energy/"):
+            scale = energy
+        elif k.startswith(("fields/det_J/", "fields/strain_norm/")):
+            scale = max(1.0, scale)
         np.testing.assert_array_equal(np.isnan(va), np.isnan(vb), err_msg=k)
         assert np.nanmax(np.abs(va - vb), initial=0.0) <= 1e-10 * scale, k
 
