@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field
 from .checkpointing import model_counters, restore_model_counters
 from .collectives import Collectives
 from .settings import method_settings
-from .solvers import GAMG_OPTIONS, scoped_options
+from .solvers import run_options, scoped_options
 
 
 class IntegrationError(RuntimeError):
@@ -124,7 +124,7 @@ class Integrator(ABC):
             # them at set-up and at every (re)factorization
             # (and the iterative solver's defaults, under the scene's and the command line's)
             with scoped_options(self.prefix, self.settings.petsc_options), \
-                    scoped_options(self.prefix, GAMG_OPTIONS):
+                    scoped_options(self.prefix, run_options(self.model)):
                 self._run(observe, stats)
         except Exception as exc:
             self._name_unexpected(exc)

@@ -38,7 +38,8 @@ from contextlib import contextmanager
 import numpy as np
 from petsc4py import PETSc
 
-__all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "DirectSolver", "NewtonTest", "scoped_options",
+__all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "run_options", "DirectSolver",
+           "NewtonTest", "scoped_options",
            "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
            "solver_type_for"]
 
@@ -64,6 +65,24 @@ GMRES_RESTART = 200
 
 MUMPS_WORKSPACE = 50
 MUMPS_WORKSPACE_MAX = 800
+MUMPS_SADDLE_WORKSPACE = 200
+"""ICNTL(14) of the Newton solves (SNES) of constrained systems on more than one rank
+(:func:`run_options`)."""
+
+
+def run_options(model) -> dict:
+    """Solver defaults inserted under an integrator's prefix for its run (the command line and
+    the scene's ``petsc_options`` win): :data:`GAMG_OPTIONS` and, for a model with
+    constraints on more than one rank, a MUMPS workspace of :data:`MUMPS_SADDLE_WORKSPACE` %.
+    A constrained (saddle-point) system reaches MUMPS distributed, where MUMPS cannot permute
+    large entries onto the zero diagonal (ICNTL(6) needs a centralized matrix); its delayed
+    pivots then overflow the default workspace (the §8.3 tire on 2 ranks: INFOG(1) = −9 in
+    the first Newton solve, the step shrunk to 2e-11 s, the run failed). A SNES solve has no
+    workspace retry (:class:`DirectSolver` has)."""
+    out = dict(GAMG_OPTIONS)
+    if model.constraints and model.comm.getSize() > 1:
+        out["mat_mumps_icntl_14"] = MUMPS_SADDLE_WORKSPACE
+    return out
 
 _MUMPS_MEMORY_ERRORS = {-8: "integer workspace too small", -9: "real workspace too small",
                         -11: "real workspace too small for the solution",

@@ -83,6 +83,8 @@ def test_overrides_are_applied_and_recorded(shared_tmp, capsys):
     ("cantilever_dynamic.toml", ["--set", "integrator.t_end=0.02", "--set", "integrator.dt=2e-4"]),
     ("pressurized_cylinder.toml", []),
     ("rod_verification.toml", ["--set", "integrator.t_end=0.05"]),
+    # §8.3 tire on its rim (constraints): on 2 ranks MUMPS needs a larger workspace
+    ("tire_pressurization.toml", ["--set", "integrator.t_end=0.002"]),
 ])
 def test_one_and_two_ranks_agree(tmp_path, scene, extra):
     """The same scene on 1 and 2 ranks gives the same probe histories to 1e-10 relative."""
