@@ -70,18 +70,30 @@ MUMPS_SADDLE_WORKSPACE = 200
 (:func:`run_options`)."""
 
 
+MUMPS_OPTIONS = {"mat_mumps_icntl_7": 2}
+"""MUMPS's ordering for the Newton solves of models without constraints: AMF (approximate
+minimum fill). Our MUMPS (Debian's) has no METIS or SCOTCH, so its automatic choice is PORD;
+on the 10⁴-plate tire (its tangent at full pressure, `scripts/bench_mumps_orderings.py`) AMF
+needs 9 % fewer flops (80.8 against 88.6 GFlop) and factors 11 % faster on one rank, 5 %
+on two, and its analysis on two ranks takes 0.18 s against PORD's 0.88 s."""
+
+
 def run_options(model) -> dict:
     """Solver defaults inserted under an integrator's prefix for its run (the command line and
-    the scene's ``petsc_options`` win): :data:`GAMG_OPTIONS` and, for a model with
-    constraints on more than one rank, a MUMPS workspace of :data:`MUMPS_SADDLE_WORKSPACE` %.
+    the scene's ``petsc_options`` win): :data:`GAMG_OPTIONS`; for a model without
+    constraints :data:`MUMPS_OPTIONS`; for a model with constraints on more than one rank, a
+    MUMPS workspace of :data:`MUMPS_SADDLE_WORKSPACE` %.
     A constrained (saddle-point) system reaches MUMPS distributed, where MUMPS cannot permute
     large entries onto the zero diagonal (ICNTL(6) needs a centralized matrix); its delayed
     pivots then overflow the default workspace (the §8.3 tire on 2 ranks: INFOG(1) = −9 in
     the first Newton solve, the step shrunk to 2e-11 s, the run failed). A SNES solve has no
     workspace retry (:class:`DirectSolver` has)."""
     out = dict(GAMG_OPTIONS)
-    if model.constraints and model.comm.getSize() > 1:
-        out["mat_mumps_icntl_14"] = MUMPS_SADDLE_WORKSPACE
+    if model.constraints:
+        if model.comm.getSize() > 1:
+            out["mat_mumps_icntl_14"] = MUMPS_SADDLE_WORKSPACE
+    else:
+        out.update(MUMPS_OPTIONS)
     return out
 
 _MUMPS_MEMORY_ERRORS = {-8: "integer workspace too small", -9: "real workspace too small",

@@ -181,3 +181,27 @@ def test_scaling_study_reports_the_graph_partition(tmp_path):
     assert out["partition"] == "graph" and out["ranks"] == [2]
     assert 0 < out["edge_cut"]["2"][0] < 2 * 24 * 4 - 24          # the 24 x 4 tire's edges
     assert out["ghost_fraction"]["2"][0] >= out["ghost_fraction_total"]["2"][0] > 0
+
+
+def test_run_options_by_model():
+    """The solver defaults of a run: AMF ordering for models without constraints; for
+    constrained ones auto ordering and, on more than one rank, a MUMPS workspace of 200 %."""
+    free = solvers.run_options(model_of("tire_large.toml"))
+    assert free["mat_mumps_icntl_7"] == 2 and "mat_mumps_icntl_14" not in free
+    assert free["pc_gamg_threshold"] == 0.05
+    tied = solvers.run_options(model_of("tire_pressurization.toml"))
+    assert "mat_mumps_icntl_7" not in tied
+    assert tied.get("mat_mumps_icntl_14") == (200 if PETSc.COMM_WORLD.getSize() > 1 else None)
+
+
+def test_run_options_yield_to_the_command_line():
+    opts = PETSc.Options()
+    opts["ancf_mat_mumps_icntl_7"] = "4"
+    try:
+        with solvers.scoped_options("ancf_", solvers.run_options(model_of("tire_large.toml"))):
+            assert opts.getInt("ancf_mat_mumps_icntl_7") == 4
+    finally:
+        opts.delValue("ancf_mat_mumps_icntl_7")
+    with solvers.scoped_options("ancf_", solvers.run_options(model_of("tire_large.toml"))):
+        assert opts.getInt("ancf_mat_mumps_icntl_7") == 2
+    assert not opts.hasName("ancf_mat_mumps_icntl_7")
