@@ -3,17 +3,22 @@ every test must issue the same collective calls on every rank.
 
 Every test has a time limit (``ANCF_TEST_TIMEOUT`` seconds, default 900; a test may set its
 own with ``@pytest.mark.timeout(seconds)``): a collective mismatch under MPI (one rank waits
-in a call the others never make) then fails instead of hanging. The watchdog is
-faulthandler's C thread, which fires even while the main thread is blocked inside MPI: it
-prints every thread's Python stack to the real standard error and ends the process with
-status 1, and mpirun then ends the other ranks.
+in a call the others never make) then fails instead of hanging. The watchdog
+(tests/watchdog.py) fires even while the main thread is blocked inside MPI: at the limit it
+prints every thread's Python stack to the real standard error, a grace period later it ends
+the process, and mpirun then ends the other ranks; every rank prints its own stacks first.
+Under MPI the ranks also compare their outcomes after every test and the run stops at the
+first test whose ranks parted ways (tests/lockstep.py): the unmatched messages it leaves
+behind would make a later, unrelated test fail on one rank or deadlock.
 """
 
-import faulthandler
 import os
 import pathlib
 
 import pytest
+
+import watchdog
+from lockstep import Lockstep
 
 os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
 os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
@@ -22,6 +27,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 TIMEOUT = float(os.environ.get("ANCF_TEST_TIMEOUT", "900"))
 _stderr = None          # the process's real standard error (pytest captures fd 2 in tests)
+_lockstep = None
 
 
 def world():
@@ -30,7 +36,7 @@ def world():
 
 
 def pytest_configure(config):
-    global _stderr
+    global _stderr, _lockstep
     config.addinivalue_line("markers", "timeout(seconds): time limit of the test (default "
                                        "ANCF_TEST_TIMEOUT, 900 s)")
     capman = config.pluginmanager.getplugin("capturemanager")
@@ -39,6 +45,15 @@ def pytest_configure(config):
             _stderr = os.fdopen(os.dup(2), "w")
     else:
         _stderr = os.fdopen(os.dup(2), "w")
+    _lockstep = Lockstep(_stderr)
+
+
+def pytest_collection_finish(session):
+    _lockstep.name_errors_at_once()
+
+
+def pytest_runtest_logreport(report):
+    _lockstep.record(report)
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -46,11 +61,12 @@ def pytest_runtest_protocol(item, nextitem):
     marker = item.get_closest_marker("timeout")
     limit = float(marker.args[0]) if marker else TIMEOUT
     if limit > 0:
-        faulthandler.dump_traceback_later(limit, exit=True, file=_stderr)
+        watchdog.arm(limit, _stderr)
     try:
         yield
+        _lockstep.check(item)                 # under the watchdog: a rank may be stuck
     finally:
-        faulthandler.cancel_dump_traceback_later()
+        watchdog.disarm()
 
 
 @pytest.fixture

@@ -38,6 +38,14 @@ class IntegrationError(RuntimeError):
         super().__init__(f"{method}: integration failed at t = {t:.6g} s with step {dt:.3g} s: {reason}")
 
 
+def unexpected(exc: BaseException) -> bool:
+    """True for an exception that is neither an integration failure nor a requested stop
+    (:class:`~ancf_petsc.io.interrupt.RunInterrupted`): a bug, or an error of one rank."""
+    from ..io.interrupt import find_interruption
+
+    return not isinstance(exc, IntegrationError) and find_interruption(exc) is None
+
+
 @dataclass
 class RunStats:
     """Counters reported in the JSON summary and the HDF5 attributes (DESIGN §6)."""
@@ -143,12 +151,9 @@ class Integrator(ABC):
         only) is named on stderr by every rank that raises it, before the collectives that
         end the run: if the other ranks did not raise it, those wait for this rank forever
         (the test harness's watchdog then shows where), and this line says why."""
-        from ..io.interrupt import find_interruption
-
-        if isinstance(exc, IntegrationError) or find_interruption(exc) is not None:
-            return
-        print(f"ancf-petsc: rank {self.comm.getRank()}: {type(exc).__name__} in "
-              f"{self.method}: {exc}", file=sys.stderr, flush=True)
+        if unexpected(exc):
+            print(f"ancf-petsc: rank {self.comm.getRank()}: {type(exc).__name__} in "
+                  f"{self.method}: {exc}", file=sys.stderr, flush=True)
 
     def inverted(self, t: float, x) -> str | None:
         """Why the coordinates ``x`` (a Vec) at time t are not a physical state, or None: an

@@ -1,7 +1,10 @@
 """``ancf-petsc sweep`` (ancf_petsc.sweep): a 2×2 grid with --jobs 2, a rerun that skips the
 complete points, --index for job arrays, failed points, --ranks, bad input. The sweep is a
 parent of processes: under mpirun only rank 0 runs it (its points are their own jobs), the
-other ranks wait for its status."""
+other ranks wait for its status. Every rank checks the files of a sweep before rank 0 starts
+the next one (which rewrites them): a rank that checked late would fail alone, and the
+broadcasts rank 0 then made without it would be received by later tests (the 2-rank suite
+deadlocked in test_distance_pendulum that way)."""
 
 import csv
 import json
@@ -18,8 +21,10 @@ FAST = ["--set", "integrator.t_end=0.002", "--quiet"]
 
 
 def sweep(capsys, *args):
-    """(exit status, JSON summary) of ``ancf-petsc sweep`` run on rank 0."""
+    """(exit status, JSON summary) of ``ancf-petsc sweep`` run on rank 0, once every rank is
+    done with the files of the previous one."""
     comm = world()
+    comm.Barrier()
     result = None
     if comm.rank == 0:
         status = main(["sweep", SCENE, *args])
@@ -111,9 +116,8 @@ def test_bad_input_is_refused_before_any_run(capsys, shared_tmp):
         status, _ = sweep(capsys, *args, "--out", str(root), *FAST)
         assert status == 2
         assert not root.exists()
-    if world().rank == 0:
-        assert main(["sweep", SCENE, "--vary", "integrator.dt=1e-3", "--out", str(root),
-                     "--quiet", "--set", "integrator.t_end=0.002"]) == 0
+    status, _ = sweep(capsys, "--vary", "integrator.dt=1e-3", "--out", str(root), *FAST)
+    assert status == 0
 
 
 def test_child_environment_leaves_the_launchers_job(monkeypatch):
