@@ -23,16 +23,20 @@ SCENES = [
 ]
 
 
-def coo_reference(model, t, x, v, shift_v, shift_a):
-    """The same Jacobian through PETSc's COO assembly of the model's element matrices."""
+def coo_matrix(model, values):
+    """An AIJ matrix assembled by PETSc's COO path from the model's element-matrix values."""
     A = PETSc.Mat().create(comm=COMM)
     n, N = model.dofmap.n_owned, model.dofmap.n_global
     A.setSizes(((n, N), (n, N)))
     A.setType(PETSc.Mat.Type.AIJ)
-    i, j = model.dofmap.coo_pattern()
-    A.setPreallocationCOO(i, j)
-    A.setValuesCOO(model.jacobian_values(t, x, v, shift_v, shift_a))
+    A.setPreallocationCOO(*model.dofmap.coo_pattern())
+    A.setValuesCOO(values)
     return A
+
+
+def coo_reference(model, t, x, v, shift_v, shift_a):
+    """The same Jacobian through PETSc's COO assembly of the model's element matrices."""
+    return coo_matrix(model, model.jacobian_values(t, x, v, shift_v, shift_a))
 
 
 def perturbed_state(model, seed=1):
@@ -65,12 +69,7 @@ def test_direct_assembly_equals_coo(scene, sets):
 def test_mass_matrix_equals_coo_and_is_made_on_use():
     m = build_model(load_scene(example("tire_pressurization.toml")), COMM)
     assert m.mass._mat is None                       # nothing asked for M yet
-    A = PETSc.Mat().create(comm=COMM)
-    n, N = m.dofmap.n_owned, m.dofmap.n_global
-    A.setSizes(((n, N), (n, N)))
-    A.setType(PETSc.Mat.Type.AIJ)
-    A.setPreallocationCOO(*m.dofmap.coo_pattern())
-    A.setValuesCOO(m.mass.values)
+    A = coo_matrix(m, m.mass.values)
     D = m.mass.mat.copy()
     D.axpy(-1.0, A, PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
     assert D.norm(PETSc.NormType.FROBENIUS) <= 1e-14 * A.norm(PETSc.NormType.FROBENIUS)
