@@ -83,6 +83,9 @@ def main():
                "numeric_s": w3 - w2, "numeric_cpu_s": mpi.allreduce(c3 - c2) / comm.getSize(),
                "solve_s": w4 - w3, "ordering": int(F.getMumpsInfog(7)),
                "gflops": float(F.getMumpsRinfog(3)) / 1e9,
+               "gflops_estimated": float(F.getMumpsRinfog(1)) / 1e9,
+               "delayed_pivots": int(F.getMumpsInfog(13)),
+               "rank_gflops": [g / 1e9 for g in mpi.allgather(float(F.getMumpsRinfo(3)))],
                "factor_entries": int(F.getMumpsInfog(29)),
                "residual": r.norm() / rhs.norm()}
         if comm.getRank() == 0:

@@ -45,7 +45,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 VPY="$VENV/bin/python"
 "$VPY" -m pip install -q --upgrade pip setuptools wheel
-"$VPY" -m pip install -q "numpy>=1.26,<3" "cython>=3" "mpi4py>=4" numba h5py pytest scipy matplotlib "meshio==5.3.5"
+"$VPY" -m pip install -q "numpy>=1.26,<3" "cython>=3" "mpi4py>=4" numba h5py pytest scipy matplotlib "meshio==5.3.5" threadpoolctl
 
 # ---------------------------------------------------------------- 3. PETSc + petsc4py
 have_petsc4py() { "$1" -c "import petsc4py; petsc4py.init(); from petsc4py import PETSc" >/dev/null 2>&1; }

@@ -9,7 +9,7 @@ and file attributes: every key of the run summary (among them the element partit
 ``summary_json``, ``complete`` (true;
 false with a ``reason`` in a partial file, :mod:`.stream`), the provenance
 (:func:`provenance_attributes`: ``scene_text`` with its overrides, ``scene_source``,
-``scene_overrides``, ``command``, versions, creation time) and ``integrator_parameters``.
+``scene_overrides``, ``command``, versions, BLAS threads per rank, creation time) and ``integrator_parameters``.
 A run streams its rows to a partial file moved into place when complete (:mod:`.stream`);
 :func:`write_hdf5` writes a small result at once (``modes``) through a temporary file in the
 target directory, so an earlier result is never left half-overwritten.
@@ -33,12 +33,14 @@ def provenance_attributes(scene, command: str | None = None) -> dict:
     from petsc4py import PETSc
 
     from .. import __version__
+    from ..threads import blas_threads
 
     return {"scene_text": scene.text, "scene_source": str(scene.source),
             "scene_overrides": json.dumps(list(scene.overrides)),
             "command": command or shlex.join(sys.argv),
             "ancf_petsc_version": __version__,
             "petsc_version": ".".join(map(str, PETSc.Sys.getVersion())),
+            "blas_threads_per_rank": blas_threads(),
             "created": datetime.datetime.now(datetime.timezone.utc).isoformat()}
 
 

@@ -17,6 +17,7 @@ from ..materials.laws import damping_law, kernel_law
 from .. import probes
 from ..model import Body, Model
 from ..probes import Probe
+from ..threads import limit_blas_threads
 from .errors import SceneError
 from .meshing import make_mesh
 from .nodes import NODE_VECTORS, body_dim, coordinate_offsets, resolve_node, resolve_nodes
@@ -34,7 +35,9 @@ def make_bodies(data: dict) -> list[Body]:
 
 
 def build_model(scene, comm) -> Model:
-    """Build the distributed model of a validated scene on ``comm`` (a PETSc Comm)."""
+    """Build the distributed model of a validated scene on ``comm`` (a PETSc Comm). Caps the
+    BLAS threads of ranks that share a node (:mod:`..threads`)."""
+    limit_blas_threads(comm.tompi4py())
     data = scene.data
     bodies = make_bodies(data)
     by_name = {b.name: b for b in bodies}
