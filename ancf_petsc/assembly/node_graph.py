@@ -25,21 +25,56 @@ from .. import jit  # noqa: F401  (package cache key: before any @njit)
 
 def node_pairs(conns, nfree) -> np.ndarray:
     """Unique (A, B) local node pairs (n, 2) that share an element or node block, both
-    with free coordinates, sorted by A then B."""
-    n_loc = nfree.size
-    keys = []
-    for conn in conns:
-        if conn.size == 0:
-            continue
-        c = np.asarray(conn, dtype=np.int64)
-        k = (c[:, :, None] * n_loc + c[:, None, :]).ravel()
-        keys.append(np.unique(k))
-    if not keys:
+    with free coordinates, sorted by A then B. Linear in the mesh size: the neighbours of
+    each node are gathered from its elements (a node-to-element map) and sorted per node."""
+    cs = [np.asarray(c, dtype=np.int64).reshape(len(c), -1) for c in conns if np.size(c)]
+    if not cs:
         return np.zeros((0, 2), dtype=np.int64)
-    k = np.unique(np.concatenate(keys))
-    a, b = k // n_loc, k % n_loc
-    keep = (nfree[a] > 0) & (nfree[b] > 0)
-    return np.stack([a[keep], b[keep]], axis=1)
+    el_ptr = np.concatenate([[0], np.cumsum(np.concatenate(
+        [np.full(len(c), c.shape[1], dtype=np.int64) for c in cs]))])
+    el_nodes = np.concatenate([c.ravel() for c in cs])
+    return _node_pairs(el_ptr, el_nodes, np.ascontiguousarray(nfree, dtype=np.int64))
+
+
+@njit(cache=True)
+def _node_pairs(el_ptr, el_nodes, nfree):
+    n_loc, n_el = nfree.size, el_ptr.size - 1
+    inc_ptr = np.zeros(n_loc + 1, dtype=np.int64)        # node -> elements (CSR)
+    for i in range(el_nodes.size):
+        inc_ptr[el_nodes[i] + 1] += 1
+    for A in range(n_loc):
+        inc_ptr[A + 1] += inc_ptr[A]
+    inc = np.empty(el_nodes.size, dtype=np.int64)
+    fill = inc_ptr[:-1].copy()
+    bound = 0
+    for e in range(n_el):
+        k = el_ptr[e + 1] - el_ptr[e]
+        bound += k * k
+        for i in range(el_ptr[e], el_ptr[e + 1]):
+            inc[fill[el_nodes[i]]] = e
+            fill[el_nodes[i]] += 1
+    out = np.empty((bound, 2), dtype=np.int64)
+    stamp = np.full(n_loc, -1, dtype=np.int64)
+    nbr = np.empty(n_loc if n_loc < bound else bound, dtype=np.int64)
+    n = 0
+    for A in range(n_loc):
+        if nfree[A] <= 0:
+            continue
+        m = 0
+        for p in range(inc_ptr[A], inc_ptr[A + 1]):
+            e = inc[p]
+            for i in range(el_ptr[e], el_ptr[e + 1]):
+                B = el_nodes[i]
+                if nfree[B] > 0 and stamp[B] != A:
+                    stamp[B] = A
+                    nbr[m] = B
+                    m += 1
+        nbr[:m].sort()
+        for j in range(m):
+            out[n, 0] = A
+            out[n, 1] = nbr[j]
+            n += 1
+    return out[:n].copy()
 
 
 class RowPattern:

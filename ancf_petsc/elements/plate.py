@@ -264,27 +264,30 @@ def _density_integrals(e0_el, sizes, thickness, rho, with_mass):
     ne = np.shape(e0_el)[0]
     _, d, tab = _setup(e0_el, sizes, thickness, MASS_RULE, False)
     a, b, t = _element_geometry(sizes, thickness, ne)
-    d *= np.broadcast_to(np.asarray(rho, dtype=np.float64).reshape(-1), (ne,))[:, None]
+    rho = np.broadcast_to(np.asarray(rho, dtype=np.float64).reshape(-1), (ne,))
     nz = MASS_RULE[2]
     zeta = 0.5 * gauss_legendre(nz)[0]
-    d = d.reshape(ne, -1, nz)                       # z runs fastest in the box rule
-    D0, D1, D2 = (d @ zeta**k for k in range(3))    # (ne, n_inplane)
+    moments = np.stack([zeta**k for k in range(3)], axis=1)       # (nz, 3)
     s0, sz = tab[1][::nz], tab[7][::nz]             # (n_inplane, 16)
-    sc = _node_scales(a, b)
-    vw = sc * (D0 @ s0 + t[:, None] * (D1 @ sz))
-    if not with_mass:
-        return vw, None
+    n_in = s0.shape[0]
     iu, ju = np.triu_indices(SHAPE_COUNT)
     phi0 = s0[:, iu] * s0[:, ju]
     phi1 = s0[:, iu] * sz[:, ju] + sz[:, iu] * s0[:, ju]
     phi2 = sz[:, iu] * sz[:, ju]
-    M = np.empty((ne, SHAPE_COUNT, SHAPE_COUNT))
-    for c in _chunks(ne):
+    vw = np.empty((ne, SHAPE_COUNT))
+    M = np.empty((ne, SHAPE_COUNT, SHAPE_COUNT)) if with_mass else None
+    for c in _chunks(ne):                           # element chunks: temporaries stay in cache
+        nc = c.stop - c.start
+        Dk = ((d[c] * rho[c, None]).reshape(nc * n_in, nz) @ moments).reshape(nc, n_in, 3)
+        D0, D1, D2 = Dk[..., 0], Dk[..., 1], Dk[..., 2]          # z runs fastest in the rule
+        sc = _node_scales(a[c], b[c])
         tt = t[c, None]
-        m = D0[c] @ phi0 + tt * (D1[c] @ phi1) + tt**2 * (D2[c] @ phi2)
-        m *= sc[c][:, iu] * sc[c][:, ju]
-        M[c, iu, ju] = m
-        M[c, ju, iu] = m
+        vw[c] = sc * (D0 @ s0 + tt * (D1 @ sz))
+        if with_mass:
+            m = D0 @ phi0 + tt * (D1 @ phi1) + tt**2 * (D2 @ phi2)
+            m *= sc[:, iu] * sc[:, ju]
+            M[c, iu, ju] = m
+            M[c, ju, iu] = m
     return vw, M
 
 

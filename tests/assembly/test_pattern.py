@@ -119,6 +119,24 @@ def test_foreign_matrix_is_refused():
         m.jacobian(0.0, x, v, 0.0, 0.0, J)
 
 
+def test_node_pairs_equal_the_unique_pairs_of_every_block():
+    """Blocks of 4-node and 2-node elements and a 1-node block, random nodes, some without
+    free coordinates: the pairs are the sorted unique (A, B) sharing an element."""
+    rng = np.random.default_rng(3)
+    n = 60
+    conns = [rng.integers(0, n, (40, 4)), rng.integers(0, n, (25, 2)), np.array([[7]]),
+             np.zeros((0, 4), dtype=np.int64)]
+    nfree = rng.integers(0, 3, n) * 3
+    keys = np.unique(np.concatenate([(c[:, :, None] * n + c[:, None, :]).ravel()
+                                     for c in conns if c.size]))
+    a, b = keys // n, keys % n
+    keep = (nfree[a] > 0) & (nfree[b] > 0)
+    expected = np.stack([a[keep], b[keep]], axis=1)
+    got = node_pairs(conns, nfree)
+    assert got.dtype == np.int64 and np.array_equal(got, expected)
+    assert node_pairs([np.zeros((0, 4), dtype=np.int64)], nfree).shape == (0, 2)
+
+
 def test_node_pairs_and_rows_by_hand():
     """Two 2-node elements 0–1, 1–2; node 2 has no free coordinate: pairs among 0, 1 only;
     node 1's row runs: node 0 (2 free), node 1 (3 free) → offsets 0, 2; length 5."""
