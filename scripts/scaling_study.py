@@ -7,8 +7,13 @@ default also 10⁵) the script starts ``mpirun -n R`` on itself in worker mode, 
 the model and measures, every figure the maximum over the ranks:
 
 * ``setup_s``: build_model (mesh, dof map and matrix pattern, reference data, terms) plus
-  one Jacobian matrix, after a 96-plate model has loaded the compiled kernels; ``setup_cpu_s`` its process CPU time, ``setup_fresh_mb`` the resident
-  memory it added (the largest rank), and ``fresh_memory_ns_per_byte`` what touching memory
+  one Jacobian matrix, after a 96-plate model has loaded the compiled kernels;
+  ``setup_cpu_s`` its process CPU time, ``setup_fresh_mb`` the resident memory it added (the
+  largest rank), ``setup_touch_s`` the time to first touch as much fresh memory right after
+  it (what the set-up pays the machine for its memory, apart from its own work; the largest
+  rank; ``--setup-only`` stops there; ``--warm-memory-gb G`` first touches G GiB that each
+  rank then keeps, so the set-up reuses warm memory and its own work is timed), and
+  ``fresh_memory_ns_per_byte`` what touching memory
   the process never used costs on this machine (measured before the set-up: a VM whose host
   reclaims free memory charges ~10 ns per byte at first touch, which is then most of the
   set-up of 10⁵ plates);
@@ -41,6 +46,7 @@ run failed).
     python scripts/scaling_study.py --quick                # 10^3, 10^4 plates on 1 and 2 ranks
     python scripts/scaling_study.py --ranks 1 2 4          # 10^3 ... 10^5
     python scripts/scaling_study.py --quick --ranks 2 --partition graph    # PT-Scotch
+    python scripts/scaling_study.py --ranks 1 --setup-only --warm-memory-gb 4   # set-up per plate
 
 Further arguments are PETSc options for every run (e.g. ``-ancf_mat_mumps_icntl_7 0``).
 """
@@ -58,7 +64,8 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
 DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200)}
-FIGURES = ("setup_s", "setup_cpu_s", "setup_fresh_mb", "fresh_memory_ns_per_byte", "residual_s",
+FIGURES = ("setup_s", "setup_cpu_s", "setup_fresh_mb", "setup_touch_s",
+           "fresh_memory_ns_per_byte", "residual_s",
            "jacobian_s", "solve_s", "step_s", "dynamic_step_s", "memory_mb_per_rank",
            "memory_kb_per_plate", "ksp_iterations", "free_coordinates", "edge_cut", "ghost_fraction",
            "ghost_fraction_total")
@@ -74,6 +81,8 @@ def worker(args) -> dict:
     from ancf_petsc.scene import load_scene
     from ancf_petsc.scene.builder import build_model
 
+    if args.warm_memory_gb > 0:
+        _warm_heap(args.warm_memory_gb)
     PETSc.Log.begin()
     comm = PETSc.COMM_WORLD
     mpi = comm.tompi4py()
@@ -100,7 +109,13 @@ def worker(args) -> dict:
     J = model.create_mat()
     setup = tmax(time.perf_counter() - t0)
     setup_cpu = tmax(time.process_time() - c0)
-    setup_fresh_kb = mpi.allreduce(_resident_kb() - base_kb, op=_max())
+    fresh_kb = _resident_kb() - base_kb
+    setup_fresh_kb = mpi.allreduce(fresh_kb, op=_max())
+    setup_touch = tmax(_touch_fresh(fresh_kb * 1024))
+    if args.setup_only:
+        return {"plates": n * m, "ranks": comm.getSize(), "setup_s": setup,
+                "setup_cpu_s": setup_cpu, "setup_fresh_mb": setup_fresh_kb / 1024,
+                "setup_touch_s": setup_touch, "fresh_memory_ns_per_byte": fresh_ns}
     x, v = model.initial_state()
     f = model.create_vec()
     model.residual(0.5, x, None, f)                 # warm-up (JIT)
@@ -151,6 +166,7 @@ def worker(args) -> dict:
             "edge_cut": quality.edge_cut, "ghost_fraction": quality.ghost_fraction_max,
             "ghost_fraction_total": quality.ghost_fraction_total,
             "setup_s": setup, "setup_cpu_s": setup_cpu, "setup_fresh_mb": setup_fresh_kb / 1024,
+            "setup_touch_s": setup_touch,
             "fresh_memory_ns_per_byte": fresh_ns,
             "residual_s": residual, "jacobian_s": jacobian,
             "solve_s": lin / newton, "step_s": static_wall / newton,
@@ -176,6 +192,36 @@ def _fresh_memory_ns_per_byte(mb: int = 64) -> float:
     return max(0.0, first - again) / (8 * n) * 1e9
 
 
+def _warm_heap(gb: float):
+    """Keep freed memory in the process (glibc: no mmap for large blocks, no trimming) and
+    touch ``gb`` GiB of it once, so that the set-up reuses memory the machine has already
+    given the process: on this VM the first touch of fresh memory costs 5-12 ns per byte and
+    varies from run to run with what the host has reclaimed; warm, the set-up's own work is
+    what is timed."""
+    import ctypes
+
+    import numpy as np
+    libc = ctypes.CDLL("libc.so.6")
+    m_trim_threshold, m_mmap_max = -1, -4
+    if not (libc.mallopt(m_mmap_max, 0) and libc.mallopt(m_trim_threshold, 1 << 62)):
+        raise RuntimeError("mallopt failed: --warm-memory-gb needs glibc")
+    a = np.empty(int(gb * 2**30) // 8)
+    a.fill(1.0)
+    del a
+
+
+def _touch_fresh(nbytes: float) -> float:
+    """Seconds to allocate and first touch ``nbytes`` of memory the process does not hold:
+    what the set-up's own fresh memory costs at that moment, apart from its work."""
+    import numpy as np
+    a = np.empty(max(1, int(nbytes) // 8))
+    t = time.perf_counter()
+    a.fill(1.0)
+    out = time.perf_counter() - t
+    del a
+    return out
+
+
 def _resident_kb() -> float:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024.0
@@ -199,6 +245,8 @@ def run_one(plates, ranks, args) -> dict | None:
     cmd = ["mpirun", "-n", str(ranks), sys.executable, __file__, "--worker", "--divisions",
            str(n), str(m), "--repeats", str(args.repeats), "--dynamic-steps",
            str(args.dynamic_steps), "--partition", args.partition]
+    cmd += ["--setup-only"] if args.setup_only else []
+    cmd += ["--warm-memory-gb", str(args.warm_memory_gb)]
     cmd += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
         args.solver, []) + args.petsc_args                # e.g. -ancf_partition_mat_partitioning_*
     t = time.perf_counter()
@@ -263,6 +311,11 @@ def main():
                          "-ancf_partition_mat_partitioning_type says otherwise)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dynamic-steps", type=int, default=2)
+    ap.add_argument("--warm-memory-gb", type=float, default=0.0,
+                    help="touch this much memory and keep it in each rank before the set-up "
+                         "(excludes the VM's first-touch cost; glibc only)")
+    ap.add_argument("--setup-only", action="store_true",
+                    help="measure the set-up only (no residual, Jacobian or solves)")
     ap.add_argument("--timeout", type=float, default=3600.0)
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "scaling"))
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
@@ -285,8 +338,12 @@ def main():
         for r in args.ranks:
             print(f"{p} plates on {r} rank{'s' if r > 1 else ''} ...", file=sys.stderr, flush=True)
             runs[(p, r)] = run_one(p, r, args)
-            if runs[(p, r)]:
-                x = runs[(p, r)]
+            x = runs[(p, r)]
+            if x and args.setup_only:
+                print(f"  setup {x['setup_s']:.2f} s ({x['setup_s'] / p * 1e3:.3f} ms/plate), "
+                      f"of which touching its {x['setup_fresh_mb']:.0f} MB of fresh memory "
+                      f"{x['setup_touch_s']:.2f} s", file=sys.stderr, flush=True)
+            elif x:
                 print(f"  setup {x['setup_s']:.2f} s, residual {x['residual_s'] * 1e3:.1f} ms, "
                       f"jacobian {x['jacobian_s'] * 1e3:.1f} ms, solve {x['solve_s']:.2f} s "
                       f"({x['linear_solver']}, {x['ksp_iterations']:.1f} its), step "
@@ -298,10 +355,10 @@ def main():
     record = {"plates": plates, "ranks": args.ranks, "solver": args.solver,
               "partition": args.partition}
     for key in FIGURES:
-        record[key] = {str(r): [None if runs[(p, r)] is None else runs[(p, r)][key]
+        record[key] = {str(r): [None if runs[(p, r)] is None else runs[(p, r)].get(key)
                                 for p in plates] for r in args.ranks}
     record["linear_solver"] = {str(r): [None if runs[(p, r)] is None else
-                                        runs[(p, r)]["linear_solver"] for p in plates]
+                                        runs[(p, r)].get("linear_solver") for p in plates]
                                for r in args.ranks}
     record["plot"] = str(plots(record, out_dir))
     (out_dir / "scaling_study.json").write_text(json.dumps(record, indent=1))
