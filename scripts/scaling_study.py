@@ -11,9 +11,7 @@ the model and measures, every figure the maximum over the ranks:
   ``setup_cpu_s`` its process CPU time, ``setup_fresh_mb`` the resident memory it added (the
   largest rank), ``setup_touch_s`` the time to first touch as much fresh memory right after
   it (what the set-up pays the machine for its memory, apart from its own work; the largest
-  rank; ``--setup-only`` stops there; ``--warm-memory-gb G`` first touches G GiB that each
-  rank then keeps, so the set-up reuses warm memory and its own work is timed), and
-  ``fresh_memory_ns_per_byte`` what touching memory
+  rank; ``--setup-only`` stops there), and ``fresh_memory_ns_per_byte`` what touching memory
   the process never used costs on this machine (measured before the set-up: a VM whose host
   reclaims free memory charges ~10 ns per byte at first touch, which is then most of the
   set-up of 10⁵ plates);
@@ -46,7 +44,7 @@ run failed).
     python scripts/scaling_study.py --quick                # 10^3, 10^4 plates on 1 and 2 ranks
     python scripts/scaling_study.py --ranks 1 2 4          # 10^3 ... 10^5
     python scripts/scaling_study.py --quick --ranks 2 --partition graph    # PT-Scotch
-    python scripts/scaling_study.py --ranks 1 --setup-only --warm-memory-gb 4   # set-up per plate
+    python scripts/scaling_study.py --ranks 1 --setup-only     # set-up per plate, 10^3 ... 10^5
 
 Further arguments are PETSc options for every run (e.g. ``-ancf_mat_mumps_icntl_7 0``).
 """
@@ -81,8 +79,6 @@ def worker(args) -> dict:
     from ancf_petsc.scene import load_scene
     from ancf_petsc.scene.builder import build_model
 
-    if args.warm_memory_gb > 0:
-        _warm_heap(args.warm_memory_gb)
     PETSc.Log.begin()
     comm = PETSc.COMM_WORLD
     mpi = comm.tompi4py()
@@ -192,24 +188,6 @@ def _fresh_memory_ns_per_byte(mb: int = 64) -> float:
     return max(0.0, first - again) / (8 * n) * 1e9
 
 
-def _warm_heap(gb: float):
-    """Keep freed memory in the process (glibc: no mmap for large blocks, no trimming) and
-    touch ``gb`` GiB of it once, so that the set-up reuses memory the machine has already
-    given the process: on this VM the first touch of fresh memory costs 5-12 ns per byte and
-    varies from run to run with what the host has reclaimed; warm, the set-up's own work is
-    what is timed."""
-    import ctypes
-
-    import numpy as np
-    libc = ctypes.CDLL("libc.so.6")
-    m_trim_threshold, m_mmap_max = -1, -4
-    if not (libc.mallopt(m_mmap_max, 0) and libc.mallopt(m_trim_threshold, 1 << 62)):
-        raise RuntimeError("mallopt failed: --warm-memory-gb needs glibc")
-    a = np.empty(int(gb * 2**30) // 8)
-    a.fill(1.0)
-    del a
-
-
 def _touch_fresh(nbytes: float) -> float:
     """Seconds to allocate and first touch ``nbytes`` of memory the process does not hold:
     what the set-up's own fresh memory costs at that moment, apart from its work."""
@@ -246,7 +224,6 @@ def run_one(plates, ranks, args) -> dict | None:
            str(n), str(m), "--repeats", str(args.repeats), "--dynamic-steps",
            str(args.dynamic_steps), "--partition", args.partition]
     cmd += ["--setup-only"] if args.setup_only else []
-    cmd += ["--warm-memory-gb", str(args.warm_memory_gb)]
     cmd += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
         args.solver, []) + args.petsc_args                # e.g. -ancf_partition_mat_partitioning_*
     t = time.perf_counter()
@@ -311,9 +288,6 @@ def main():
                          "-ancf_partition_mat_partitioning_type says otherwise)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dynamic-steps", type=int, default=2)
-    ap.add_argument("--warm-memory-gb", type=float, default=0.0,
-                    help="touch this much memory and keep it in each rank before the set-up "
-                         "(excludes the VM's first-touch cost; glibc only)")
     ap.add_argument("--setup-only", action="store_true",
                     help="measure the set-up only (no residual, Jacobian or solves)")
     ap.add_argument("--timeout", type=float, default=3600.0)

@@ -9,13 +9,16 @@ rank, DESIGN §2):
   compiled kernels.
 - ``M_mesh`` (on every rank): reference coordinates, initial rates, numbering and ownership
   arrays, :data:`BYTES_PER_COORDINATE` per coordinate.
-- ``M_elements``: per element, the element-matrix (COO) arrays -- the tangent and mass
-  values and the tangent buffer of the internal forces, 3 × 8 bytes per entry of the
-  n_dof × n_dof element matrix, and 8 more per entry for every other term with a tangent
-  (damping: two, a follower pressure: one) --, the quadrature data (``G`` and det J
-  weights: n_q (n_shape·d + 1) doubles) and, per nonzero of the assembled matrices (the
-  couplings of the nodes), :data:`BYTES_PER_NONZERO` (CSR storage and COO maps of the mass
-  and tangent matrices, the solver's copies).
+- ``M_elements``: per element, the quadrature data (``G`` and det J weights: n_q
+  (n_shape·d + 1) doubles), the scalar mass matrix (n_shape² doubles) and the int32 offsets
+  of its node pairs in the matrix rows; scenes with constraint equations (joints, rigid
+  bodies), whose integrators assemble an augmented matrix from element-matrix (COO) values,
+  also 3 × 8 bytes per entry of the n_dof × n_dof element matrix and 8 more per entry for
+  every other term with a tangent (damping: two, a follower pressure: one). Per nonzero of
+  the assembled matrices (the couplings of the nodes), :data:`BYTES_PER_NONZERO` (CSR storage
+  of the tangent, the solver's copies) and, for dynamic methods, the mass matrix's values
+  (:data:`MASS_BYTES_PER_NONZERO`). The element matrices of a
+  Jacobian are made a chunk at a time (:data:`M_BASE` holds the chunk).
 - ``M_factor``: the sparse LU factors (MUMPS, the default solver of every method) of the
   tangent or mass matrix, :data:`BYTES_PER_FACTOR_ENTRY` per entry plus
   :data:`FACTOR_BYTES_PER_NONZERO`. Entries per node, in units of (coordinates per node)²:
@@ -39,6 +42,7 @@ from dataclasses import dataclass
 M_BASE = 226e6                  # a 10-element beam3d run: 215 MiB
 BYTES_PER_COORDINATE = 48.0
 BYTES_PER_NONZERO = 73.5
+MASS_BYTES_PER_NONZERO = 8.0    # the mass matrix's values (it shares the tangent's indices)
 BYTES_PER_FACTOR_ENTRY = 9.3
 FACTOR_BYTES_PER_NONZERO = 14.9
 MODAL_DENSE_MATRICES = 6      # modes: K, J1 and M dense on rank 0, and eigh's two copies
@@ -114,6 +118,13 @@ def _damped(material: dict) -> bool:
     return False
 
 
+def has_constraint_equations(data: dict) -> bool:
+    """Whether the scene's integrator solves an augmented (constrained) system: a joint, or
+    a rigid body (its orthonormality); clamps are eliminated."""
+    return (any(c["type"] != "clamp" for c in data.get("constraints", []))
+            or any(b["element"] == "rigid" for b in data["bodies"].values()))
+
+
 def narrowest_cut(b: dict) -> int:
     """Nodes across the narrowest cut of a plate mesh (the separator that bounds the fill)."""
     n1, n2 = b["divisions"]
@@ -131,6 +142,8 @@ def estimate(data: dict, ranks: int, modal: bool = False) -> Estimate:
     shares = {}
     kappa, phi = (ELEMENTS_IMBALANCE, FACTOR_IMBALANCE) if ranks > 1 else (1.0, 1.0)
     pressure = {ld["body"] for ld in data.get("loads", []) if ld["type"] == "pressure"}
+    augmented = has_constraint_equations(data)
+    dynamic = data["integrator"]["method"] != "static"       # static runs build no mass matrix
     for name, b in data["bodies"].items():
         n_el, n_nodes = body_size(b)
         fam = FAMILIES.get(b["element"])
@@ -143,11 +156,14 @@ def estimate(data: dict, ranks: int, modal: bool = False) -> Estimate:
             coo = fam.element_dofs ** 2
             tangents = 2 * _damped(data["materials"][b["material"]]) + (name in pressure)
             nq = math.prod(b["quadrature"])
-            per_element = (8.0 * coo * (3 + tangents)
+            per_element = (8.0 * coo * (3 + tangents) * augmented
                            + 8.0 * nq * (fam.shape_functions * fam.dim + 1)
+                           + 8.0 * fam.shape_functions ** 2
+                           + 4.0 * fam.nodes_per_element ** 2
                            + (name in pressure) * 8.0 * 3 * 25 * fam.shape_functions)
             nonzeros = n_nodes * fam.couplings * cpn * cpn
-            body_el = n_el * per_element + nonzeros * BYTES_PER_NONZERO
+            body_el = n_el * per_element + nonzeros * (BYTES_PER_NONZERO
+                                                       + MASS_BYTES_PER_NONZERO * dynamic)
             fill = (CHAIN_FILL if fam.topology == "chain"
                     else SURFACE_FILL[b["mesh"]] * narrowest_cut(b) ** 0.4)
             body_factor = (n_nodes * cpn * cpn * fill * BYTES_PER_FACTOR_ENTRY

@@ -63,11 +63,27 @@ def test_estimate_grows_with_the_mesh_and_divides_over_ranks():
 
 
 def test_declared_effects_cost_memory():
-    plain = est.estimate(scene("cantilever_static.toml").data, 1).per_rank
-    damped = est.estimate(scene("cantilever_damped.toml").data, 1).per_rank
-    finer = est.estimate(scene("cantilever_static.toml",
-                               "bodies.beam.quadrature=[5, 5, 5]").data, 1).per_rank
-    assert damped > plain and finer > plain
+    """Finer quadrature (more reference data), a dynamic method (the mass matrix) and
+    constraint equations (element-matrix values for the augmented system) cost memory;
+    damping does so only with constraint equations (its tangents are made a chunk at a time
+    and it shares the quadrature data)."""
+    def per_rank(name, *over):
+        return est.estimate(scene(name, *over).data, 1).per_rank
+
+    plain = per_rank("cantilever_static.toml")
+    finer = per_rank("cantilever_static.toml", "bodies.beam.quadrature=[5, 5, 5]")
+    dynamic = per_rank("cantilever_static.toml", 'integrator.method="ts_alpha"')
+    assert finer > plain and dynamic > plain
+    damped = est.estimate(scene("cantilever_damped.toml").data, 1)
+    assert not est.has_constraint_equations(damped_data := scene("cantilever_damped.toml").data)
+    undamped = dict(damped_data, materials={k: dict(v, damping="none") for k, v in
+                                            damped_data["materials"].items()})
+    assert damped.per_rank == est.estimate(undamped, 1).per_rank
+    joint = dict(damped_data, constraints=list(damped_data.get("constraints", [])) +
+                 [{"type": "spherical"}])
+    joint_undamped = dict(undamped, constraints=joint["constraints"])
+    assert est.estimate(joint, 1).per_rank > est.estimate(joint_undamped, 1).per_rank > \
+        damped.per_rank
 
 
 def test_huge_scene_is_refused_naming_the_body_the_estimate_and_the_memory(monkeypatch):
