@@ -20,7 +20,8 @@ rank, DESIGN §2):
   (:data:`MASS_BYTES_PER_NONZERO`). The element matrices of a
   Jacobian are made a chunk at a time (:data:`M_BASE` holds the chunk).
 - ``M_factor``: the sparse LU factors (MUMPS, the default solver of every method) of the
-  tangent or mass matrix, :data:`BYTES_PER_FACTOR_ENTRY` per entry plus
+  tangent or mass matrix (dynamic methods: :data:`DYNAMIC_FACTORIZATIONS` of them, what their
+  peaks measured), :data:`BYTES_PER_FACTOR_ENTRY` per entry plus
   :data:`FACTOR_BYTES_PER_NONZERO`. Entries per node, in units of (coordinates per node)²:
   :data:`CHAIN_FILL` for beams (a chain: a band), and ``S w^0.4`` for plate meshes, w the
   nodes across the narrowest cut of the mesh (a rectangle: its shorter side; a closed
@@ -41,8 +42,9 @@ from dataclasses import dataclass
 
 M_BASE = 226e6                  # a 10-element beam3d run: 215 MiB
 BYTES_PER_COORDINATE = 48.0
-BYTES_PER_NONZERO = 73.5
+BYTES_PER_NONZERO = 30.0        # stop 20 (node-graph assembly): 20-30 B measured; 73.5 with COO
 MASS_BYTES_PER_NONZERO = 8.0    # the mass matrix's values (it shares the tangent's indices)
+DYNAMIC_FACTORIZATIONS = 2      # dynamic runs peak one more factorization's worth (measured)
 BYTES_PER_FACTOR_ENTRY = 9.3
 FACTOR_BYTES_PER_NONZERO = 14.9
 MODAL_DENSE_MATRICES = 6      # modes: K, J1 and M dense on rank 0, and eigh's two copies
@@ -170,6 +172,7 @@ def estimate(data: dict, ranks: int, modal: bool = False) -> Estimate:
                            + nonzeros * FACTOR_BYTES_PER_NONZERO)
         mesh += body_mesh
         elements += body_el
+        body_factor *= DYNAMIC_FACTORIZATIONS if dynamic else 1
         factor += body_factor
         shares[name] = (body_mesh + (kappa * body_el + phi * body_factor) / ranks, n_el)
     parts = {"base": M_BASE, "mesh": mesh, "elements": kappa * elements / ranks,
