@@ -87,6 +87,14 @@ class Model:
         :mod:`.assembly.pattern`); :meth:`jacobian` assembles into it."""
         return self.dofmap.create_mat()
 
+    @property
+    def symmetric_tangent(self) -> bool:
+        """Whether J = ∂R/∂e + shift_v ∂R/∂ė + shift_a M is symmetric: no constraint
+        equations and only terms with a symmetric tangent (elastic forces, constant loads; not
+        damping or a follower pressure). The Newton solves then factor it by LDLᵀ
+        (:func:`.integrators.solvers.configure_direct`)."""
+        return not self.constraints and all(t.symmetric_tangent for t in self.terms)
+
     def near_null_space(self) -> PETSc.NullSpace:
         """The rigid-body modes of the ANCF coordinates at the reference configuration, on the
         free coordinates, orthonormalized (the near-null space GAMG needs, :mod:`.integrators.

@@ -8,7 +8,12 @@ entries (INFOG(29)) and the relative residual. What chose `solvers.MUMPS_OPTIONS
     python scripts/bench_mumps_orderings.py [--divisions 200 50]
     mpirun -n 2 python scripts/bench_mumps_orderings.py --sets '[["pord",{"7":4}],["amf",{"7":2}]]'
 
-``--sets``: JSON list of [name, {icntl: value, "c<k>": cntl value}]. One JSON line per set.
+``--sets``: JSON list of [name, {icntl: value, "c<k>": cntl value, "pc": "lu" | "cholesky"}].
+One JSON line per set. ``--symmetric``: the tire under gravity (no follower pressure), whose
+tangent is symmetric: LU against MUMPS's LDLᵀ (``"pc": "cholesky"``) on the same matrix, e.g.
+
+    python scripts/bench_mumps_orderings.py --symmetric --sets '[["lu",{"7":2}],["ldlt",{"7":2,"pc":"cholesky"}]]'
+
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--divisions", type=int, nargs=2, default=[200, 50])
     ap.add_argument("--sets", default=json.dumps(DEFAULT_SETS))
+    ap.add_argument("--symmetric", action="store_true",
+                    help="the tire under gravity instead of the follower pressure: a symmetric "
+                         "tangent (K), for sets with \"pc\": \"cholesky\"")
     args, petsc_args = ap.parse_known_args()
     import sys
 
@@ -40,8 +48,10 @@ def main():
     comm = PETSc.COMM_WORLD
     mpi = comm.tompi4py()
     a, b = args.divisions
-    m = build_model(load_scene(ROOT / "examples" / "tire_large.toml",
-                               [f"bodies.tire.divisions=[{a},{b}]"]), comm)
+    over = [f"bodies.tire.divisions=[{a},{b}]"]
+    if args.symmetric:
+        over += ["loads=[]", "gravity={g=[0.0, 0.0, -9.81]}"]
+    m = build_model(load_scene(ROOT / "examples" / "tire_large.toml", over), comm)
     x, _ = m.initial_state()
     J = m.create_mat()
     m.jacobian(1.0, x, None, 0.0, 0.0, J)
@@ -57,7 +67,7 @@ def main():
         ksp.setOperators(J)
         ksp.setType("preonly")
         pc = ksp.getPC()
-        pc.setType("lu")
+        pc.setType(settings.pop("pc", "lu"))
         pc.setFactorSolverType("mumps")
         pc.setFactorSetUpSolverType()
         F = pc.getFactorMatrix()
@@ -79,7 +89,7 @@ def main():
         r = rhs.duplicate()
         J.mult(y, r)
         r.axpy(-1.0, rhs)
-        out = {"name": name, "ranks": comm.getSize(), "first_s": w1 - w0,
+        out = {"name": name, "ranks": comm.getSize(), "pc": pc.getType(), "first_s": w1 - w0,
                "numeric_s": w3 - w2, "numeric_cpu_s": mpi.allreduce(c3 - c2) / comm.getSize(),
                "solve_s": w4 - w3, "ordering": int(F.getMumpsInfog(7)),
                "gflops": float(F.getMumpsRinfog(3)) / 1e9,

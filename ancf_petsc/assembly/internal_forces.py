@@ -20,6 +20,7 @@ class InternalForces(ElementTerm):
     (kernel code and parameters of `materials.laws.kernel_law`)."""
 
     kind = "internal"
+    symmetric_tangent = True                 # the Hessian of the strain energy (every law)
     force_event = PETSc.Log.Event("ANCF_QintForce")
     tangent_event = PETSc.Log.Event("ANCF_QintTangent")
 

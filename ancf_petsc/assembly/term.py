@@ -35,6 +35,9 @@ class ForceTerm:
     needs_velocity = False
     needs_time = False
     has_tangent = False
+    symmetric_tangent = False
+    """Whether ∂Q/∂e + shift_v ∂Q/∂ė is symmetric for every state (hyperelastic forces: the
+    Hessian of a strain energy); terms without a tangent add nothing to the Jacobian."""
 
     def __init__(self, name: str):
         self.name = name
@@ -151,6 +154,7 @@ class NodalForce(ForceTerm):
     kind = "external"
     needs_positions = False
     has_tangent = False
+    symmetric_tangent = True                 # a constant load: nothing in the Jacobian
 
     def __init__(self, name: str, ldofs, values):
         super().__init__(name)

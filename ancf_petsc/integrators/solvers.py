@@ -136,14 +136,18 @@ def solver_type_for(comm, n_global: int) -> str:
     return "petsc" if comm.getSize() == 1 and n_global <= SMALL_DIRECT else "mumps"
 
 
-def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None):
+def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None,
+                     symmetric: bool = False):
     """KSP preonly + LU with ``solver`` (default: :func:`solver_type_for`; natural ordering
-    for PETSc's own LU, workspace relaxation for MUMPS); options under the KSP's prefix win
-    (at ``setFromOptions``)."""
+    for PETSc's own LU, workspace relaxation for MUMPS); with ``symmetric`` (a symmetric
+    operator) and MUMPS, Cholesky instead: MUMPS's LDLᵀ with pivoting (SYM = 2, symmetric
+    indefinite: a tangent past a limit point stays factorable) on the upper triangle, about
+    half the factor entries and flops of LU. Options under the KSP's prefix win (at
+    ``setFromOptions``; ``-<prefix>pc_type lu`` restores LU)."""
     ksp.setType(PETSc.KSP.Type.PREONLY)
     pc = ksp.getPC()
-    pc.setType(PETSc.PC.Type.LU)
     solver = solver or solver_type_for(ksp.getComm(), n_global)
+    pc.setType(PETSc.PC.Type.CHOLESKY if symmetric and solver == "mumps" else PETSc.PC.Type.LU)
     pc.setFactorSolverType(solver)
     if solver == "petsc":
         pc.setFactorOrdering(PETSc.Mat.OrderingType.NATURAL)
@@ -226,11 +230,12 @@ def configure_iterative(ksp: PETSc.KSP, near_null=None):
 
 
 def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
-                   mat: PETSc.Mat | None = None) -> str:
+                   mat: PETSc.Mat | None = None, symmetric: bool = False) -> str:
     """Newton with line search, the scene's tolerances (:class:`NewtonTest`), and the linear
-    solver of :func:`linear_solver_kind`: a direct solve sized to the system, or GMRES + GAMG
-    with ``near_null`` (a ``PETSc.NullSpace``, set on the Jacobian matrix ``mat``, default the
-    SNES's: call after ``snes.setJacobian``). Returns the kind chosen."""
+    solver of :func:`linear_solver_kind`: a direct solve sized to the system (LDLᵀ when
+    ``symmetric``, :func:`configure_direct`), or GMRES + GAMG with ``near_null`` (a
+    ``PETSc.NullSpace``, set on the Jacobian matrix ``mat``, default the SNES's: call after
+    ``snes.setJacobian``). Returns the kind chosen."""
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
@@ -244,8 +249,15 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
                 P.setNearNullSpace(near_null)
         configure_iterative(snes.getKSP(), near_null)
     else:
-        configure_direct(snes.getKSP(), n_global)
+        configure_direct(snes.getKSP(), n_global, symmetric=symmetric)
     return kind
+
+
+def factorization(ksp: PETSc.KSP) -> str | None:
+    """``"lu"`` or ``"cholesky"`` (the PC type of a direct solve, after ``setFromOptions``),
+    None for an iterative one: recorded in the integrator's parameters."""
+    pc = ksp.getPC().getType()
+    return pc if pc in ("lu", "cholesky") else None
 
 
 def mumps_failure(pc: PETSc.PC) -> tuple[int, int] | None:

@@ -26,7 +26,7 @@ from petsc4py import PETSc
 
 from .base import IntegrationError, Integrator, RunStats
 from .checkpointing import StateLayout
-from .solvers import configure_direct, configure_snes
+from .solvers import configure_direct, configure_snes, factorization
 from .step_control import StepController
 
 
@@ -58,7 +58,8 @@ class StaticSolver(Integrator):
         snes.setOptionsPrefix(self.prefix)
         snes.setFunction(function, f)
         snes.setJacobian(jacobian, J, J)
-        self.linear_solver = configure_snes(snes, s, n_global, near_null)
+        self.linear_solver = configure_snes(snes, s, n_global, near_null,
+                                            symmetric=eqs is None and m.symmetric_tangent)
         self.ksp_iterations = 0                  # Krylov iterations of the run (1 per direct solve)
         self.parameters["linear_solver"] = self.linear_solver
         # full Newton steps: the load stepping (halved on a failure) is the globalization;
@@ -68,6 +69,7 @@ class StaticSolver(Integrator):
         if eqs is not None:
             configure_direct(snes.getKSP(), n_global, "mumps")
         snes.setFromOptions()
+        self.parameters["factorization"] = factorization(snes.getKSP())
         x_prev = x.duplicate()
         xq = m.create_vec() if eqs is not None else None
         view = (lambda X: eqs.split(X, xq)) if eqs is not None else (lambda X: X)

@@ -49,7 +49,7 @@ from .alpha2 import Alpha2State, alpha_parameters, checked_parameters
 from .base import IntegrationError, Integrator, RunStats
 from .checkpointing import RowLayout, StateLayout
 from .index3 import Index3Equations, MotionEquations, constraint_hessians, position_mask
-from .solvers import configure_snes, scoped_options
+from .solvers import configure_snes, factorization, scoped_options
 from .step_control import StepController, first_step
 
 __all__ = ["TSAlpha", "alpha_parameters", "constraint_hessians"]
@@ -309,7 +309,8 @@ class TSAlpha(Integrator):
         ts.setMaxStepRejections(s.max_rejections)
         ts.setErrorIfStepFails(False)            # divergence is reported by the reason
         snes = ts.getSNES()
-        self.linear_solver = configure_snes(snes, s, n_global, near_null, J)
+        self.linear_solver = configure_snes(snes, s, n_global, near_null, J,
+                                            symmetric=self.model.symmetric_tangent)
         petsc_adapt = s.tol is not None and s.error_norm == "petsc"
         internal = {"ts_alpha_radius": s.rho_infinity,
                     "ts_adapt_type": "basic" if petsc_adapt else "none"}
@@ -325,6 +326,7 @@ class TSAlpha(Integrator):
             ts.destroy()
             raise IntegrationError(self.method, 0.0, dt, checked)
         self.parameters.update(checked)
+        self.factorization = factorization(snes.getKSP())     # "lu", "cholesky" or None
         return ts
 
 
