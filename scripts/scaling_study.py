@@ -61,7 +61,8 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
-DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200)}
+DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200),
+             200000: (1000, 200)}
 FIGURES = ("setup_s", "setup_cpu_s", "setup_fresh_mb", "setup_touch_s",
            "fresh_memory_ns_per_byte", "residual_s",
            "jacobian_s", "solve_s", "step_s", "dynamic_step_s", "memory_mb_per_rank",

@@ -81,6 +81,21 @@ def example(name: str) -> pathlib.Path:
     return EXAMPLES / name
 
 
+def run_example(capsys, scene: str, out, sets=(), extra=()) -> pathlib.Path:
+    """``ancf-petsc run examples/<scene> --out <out> --quiet`` with ``--set`` of each of
+    ``sets`` and the further arguments ``extra``, in this process on every rank; asserts it
+    succeeded, swallows its output and waits for every rank. Returns the result's path."""
+    from ancf_petsc.cli import main
+
+    args = ["run", str(example(scene)), "--out", str(out), "--quiet", *extra]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 0
+    capsys.readouterr()
+    world().Barrier()
+    return pathlib.Path(out)
+
+
 NO_PTSCOTCH = ("this PETSc has no PT-Scotch (MatPartitioning type 'ptscotch'), which the "
                "graph partition needs; scripts/setup.sh builds PETSc with it")
 

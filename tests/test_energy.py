@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from petsc4py import PETSc
 
-from ancf_petsc.cli import main
 from ancf_petsc.energy import QUANTITIES, EnergyAccount
 from ancf_petsc.scene import load_scene
 from ancf_petsc.scene.builder import build_model
-from conftest import example, world
+from conftest import example, run_example
 
 SPIN = ["constraints=[]", "loads=[]", "materials.steel.damping=navier_stokes",
         "materials.steel.viscosity=1e8",
@@ -21,14 +20,7 @@ SPIN = ["constraints=[]", "loads=[]", "materials.steel.damping=navier_stokes",
 
 
 def energies(capsys, shared_tmp, scene, *sets, name="e.h5"):
-    out = shared_tmp / name
-    args = ["run", str(example(scene)), "--out", str(out), "--quiet",
-            "--set", "output.energy=true"]
-    for s in sets:
-        args += ["--set", s]
-    assert main(args) == 0
-    capsys.readouterr()
-    world().Barrier()
+    out = run_example(capsys, scene, shared_tmp / name, ["output.energy=true", *sets])
     with h5py.File(out) as f:
         assert set(f["energy"]) == set(QUANTITIES)
         assert all(f["energy"][k].attrs["unit"] == "J" for k in QUANTITIES)

@@ -19,7 +19,7 @@ from ancf_petsc.io.checkpoint import checkpoint_path
 from ancf_petsc.momentum import SERIES, MomentumAccount
 from ancf_petsc.scene import load_scene
 from ancf_petsc.scene.builder import build_model
-from conftest import ROOT, example, world
+from conftest import ROOT, example, run_example, world
 
 # the §8.1 beam (1 x 0.1 x 0.1 m, 7800 kg/m^3) set free: m = 78 kg, principal axes x, y, z
 # through the centre c = (0.5, 0, 0), I = m (b² + h², L² + h², L² + b²) / 12
@@ -42,14 +42,8 @@ def account(scene, sets, comm=None):
 
 
 def momenta(capsys, shared_tmp, sets, name="m.h5", extra=()):
-    out = shared_tmp / name
-    args = ["run", str(example("cantilever_dynamic.toml")), "--out", str(out), "--quiet",
-            "--set", "output.momentum=true", *extra]
-    for s in sets:
-        args += ["--set", s]
-    assert main(args) == 0
-    capsys.readouterr()
-    world().Barrier()
+    out = run_example(capsys, "cantilever_dynamic.toml", shared_tmp / name,
+                      ["output.momentum=true", *sets], extra)
     with h5py.File(out) as f:
         assert set(f["momentum"]) == set(SERIES)
         for k, (unit, _) in SERIES.items():

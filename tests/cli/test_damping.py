@@ -13,19 +13,13 @@ from ancf_petsc.cli import main
 from ancf_petsc.integrators import make_integrator
 from ancf_petsc.scene import load_scene
 from ancf_petsc.scene.builder import build_model
-from conftest import example, world
+from conftest import example, run_example, world
 
 E, NU, A, L, MU, M = 5.0e6, 0.3, 1e-4, 0.1, 192.3, 1.0
 
 
 def run(capsys, scene, out, *sets):
-    args = ["run", str(example(scene)), "--out", str(out), "--quiet"]
-    for s in sets:
-        args += ["--set", s]
-    assert main(args) == 0
-    capsys.readouterr()
-    world().Barrier()
-    with h5py.File(out) as f:
+    with h5py.File(run_example(capsys, scene, out, sets)) as f:
         return f["time"][:], {k: f["probes"][k][:] for k in f["probes"]}
 
 

@@ -11,11 +11,10 @@ import numpy as np
 import pytest
 from petsc4py import PETSc
 
-from ancf_petsc.cli import main
 from ancf_petsc.integrators import make_integrator
 from ancf_petsc.scene import load_scene
 from ancf_petsc.scene.builder import build_model
-from conftest import example, world
+from conftest import example, run_example
 
 BEAM = ["bodies.beam.elements=300"]         # 3612 unknowns: MUMPS (above SMALL_DIRECT) serially
 
@@ -46,21 +45,15 @@ def test_a_pendulum_with_joints_is_not_symmetric():
     assert model("planar_pendulum.toml").symmetric_tangent is False
 
 
-def run_static(tmp, extra=()):
-    out = tmp / "r.h5"
-    args = ["run", str(example("cantilever_static.toml")), "--out", str(out), "--quiet"]
-    for o in BEAM:
-        args += ["--set", o]
-    assert main(args + list(extra)) == 0
-    world().Barrier()
+def run_static(capsys, tmp, extra=()):
+    out = run_example(capsys, "cantilever_static.toml", tmp / "r.h5", BEAM + list(extra))
     with h5py.File(out, "r") as f:
         return f["probes/tip"][()], json.loads(f.attrs["integrator_parameters"])
 
 
 def test_static_newton_factors_by_ldlt_and_agrees_with_lu(shared_tmp, capsys):
-    tip, params = run_static(shared_tmp)
-    tip_lu, params_lu = run_static(shared_tmp, ["--set", 'integrator.petsc_options={pc_type="lu"}'])
-    capsys.readouterr()
+    tip, params = run_static(capsys, shared_tmp)
+    tip_lu, params_lu = run_static(capsys, shared_tmp, ['integrator.petsc_options={pc_type="lu"}'])
     assert params["factorization"] == "cholesky" and params_lu["factorization"] == "lu"
     assert np.abs(tip - tip_lu).max() <= 1e-10 * np.abs(tip_lu).max()
 
