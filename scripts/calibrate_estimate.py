@@ -3,7 +3,8 @@
     python scripts/calibrate_estimate.py [--quick] [--cases NAME ...]
 
 Each case writes a scene (a clamped beam3d/beam2d with a tip load, a clamped rectangular
-plate, or a cylinder or tire clamped at a node, loaded at the last node), runs it with
+plate, or a cylinder or tire clamped at a node, loaded at the last node; "pinned": also a pin
+joint at a middle node, so that the constrained integrator path is measured), runs it with
 ``ancf-petsc run`` under ``/usr/bin/time -v`` (``mpirun -n R`` for R ranks, the largest
 rank counted) and prints the estimate per rank, the measured maximum resident set size and
 their ratio. The last line is JSON: {case: {"ranks", "estimate_mib", "measured_mib",
@@ -46,6 +47,8 @@ CASES = {   # name: (ranks, kind, divisions or elements, method, options)
     "tire 100x100": (1, "tire", (100, 100), "static", {}),
     "tire 2000x20": (1, "tire", (2000, 20), "static", {}),
     "cylinder 400x25": (1, "cylinder", (400, 25), "static", {}),
+    "beam3d 2e4 pinned": (1, "beam3d", 20000, "static", {"pin": 10000}),
+    "tire 1000x10 pinned": (1, "tire", (1000, 10), "static", {"pin": 5000}),
     "beam3d 2e4, 2 ranks": (2, "beam3d", 20000, "static", {}),
     "plate 100x100, 2 ranks": (2, "rectangle", (100, 100), "static", {}),
     "tire 1000x10, 2 ranks": (2, "tire", (1000, 10), "static", {}),
@@ -62,6 +65,8 @@ MESHES = {
 
 def scene_text(kind, size, method, options) -> str:
     damping = 'damping = "navier_stokes"\nviscosity = 1e3\n' if options.get("damping") else ""
+    pin = (f'[[constraints]]\ntype = "pin"\nbody = "b"\nnode = {options["pin"]}\n'
+           if "pin" in options else "")     # a joint: the constrained (augmented) path
     quad = f"quadrature = {options['quadrature']}\n" if "quadrature" in options else ""
     if kind in ("beam3d", "beam2d"):
         body = (f'element = "{kind}"\nlength = 1.0\nwidth = 0.1\nheight = 0.1\n'
@@ -88,6 +93,7 @@ type = "clamp"
 body = "b"
 node = {clamp}
 
+{pin}
 [[loads]]
 type = "point_force"
 body = "b"

@@ -13,7 +13,8 @@ rank, DESIGN §2):
   (n_shape·d + 1) doubles), the scalar mass matrix (n_shape² doubles) and the int32 offsets
   of its node pairs in the matrix rows; scenes with constraint equations (joints, rigid
   bodies), whose integrators assemble an augmented matrix from element-matrix (COO) values,
-  also 3 × 8 bytes per entry of the n_dof × n_dof element matrix and 8 more per entry for
+  also :data:`COO_ARRAYS` × 8 bytes per entry of the n_dof × n_dof element matrix (the
+  values, their indices, PETSc's COO map of the augmented matrix) and 8 more per entry for
   every other term with a tangent (damping: two, a follower pressure: one). Per nonzero of
   the assembled matrices (the couplings of the nodes), :data:`BYTES_PER_NONZERO` (CSR storage
   of the tangent, the solver's copies) and, for dynamic methods, the mass matrix's values
@@ -43,6 +44,7 @@ from dataclasses import dataclass
 M_BASE = 226e6                  # a 10-element beam3d run: 215 MiB
 BYTES_PER_COORDINATE = 48.0
 BYTES_PER_NONZERO = 30.0        # stop 20 (node-graph assembly): 20-30 B measured; 73.5 with COO
+COO_ARRAYS = 5                  # constrained path: doubles per element-matrix entry (fitted)
 MASS_BYTES_PER_NONZERO = 8.0    # the mass matrix's values (it shares the tangent's indices)
 DYNAMIC_FACTORIZATIONS = 2      # dynamic runs peak one more factorization's worth (measured)
 BYTES_PER_FACTOR_ENTRY = 9.3
@@ -158,7 +160,7 @@ def estimate(data: dict, ranks: int, modal: bool = False) -> Estimate:
             coo = fam.element_dofs ** 2
             tangents = 2 * _damped(data["materials"][b["material"]]) + (name in pressure)
             nq = math.prod(b["quadrature"])
-            per_element = (8.0 * coo * (3 + tangents) * augmented
+            per_element = (8.0 * coo * (COO_ARRAYS + tangents) * augmented
                            + 8.0 * nq * (fam.shape_functions * fam.dim + 1)
                            + 8.0 * fam.shape_functions ** 2
                            + 4.0 * fam.nodes_per_element ** 2
