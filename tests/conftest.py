@@ -81,6 +81,27 @@ def example(name: str) -> pathlib.Path:
     return EXAMPLES / name
 
 
+def send_at(monkeypatch, t_stop, sig) -> list:
+    """Make the last rank send itself the signal ``sig`` at the first progress report at a
+    time >= ``t_stop`` (a run's progress callback, monkeypatched). Returns the list that
+    receives that time once sent."""
+    import os
+
+    from ancf_petsc.io.progress import Progress
+
+    original = Progress.__call__
+    sent = []
+
+    def progress(self, t):
+        original(self, t)
+        if not sent and t >= t_stop and world().rank == world().size - 1:
+            sent.append(t)
+            os.kill(os.getpid(), sig)
+
+    monkeypatch.setattr(Progress, "__call__", progress)
+    return sent
+
+
 def run_example(capsys, scene: str, out, sets=(), extra=()) -> pathlib.Path:
     """``ancf-petsc run examples/<scene> --out <out> --quiet`` with ``--set`` of each of
     ``sets`` and the further arguments ``extra``, in this process on every rank; asserts it

@@ -18,11 +18,10 @@ import pytest
 from petsc4py import PETSc  # noqa: F401  (PETSc starts collectively: on every rank, here)
 
 from ancf_petsc.cli import main
-from ancf_petsc.io.progress import Progress
 from ancf_petsc.io.results import write_hdf5
 from ancf_petsc.io.stream import partial_path
 from ancf_petsc.scene import load_scene
-from conftest import ROOT, example, world
+from conftest import ROOT, example, send_at, world
 
 PENDULUM = ["--set", "materials.steel.young=2e6"]
 CASES = {     # method: (scene, overrides, stop the run at the first step past this time)
@@ -45,21 +44,6 @@ def earlier_result(path):
                    load_scene(example("cantilever_static.toml")))
     world().Barrier()
     return path.read_bytes()
-
-
-def send_at(monkeypatch, t_stop, sig):
-    """Make the last rank send itself ``sig`` at the first observed time >= t_stop."""
-    original = Progress.__call__
-    sent = []
-
-    def progress(self, t):
-        original(self, t)
-        if not sent and t >= t_stop and world().rank == world().size - 1:
-            sent.append(t)
-            os.kill(os.getpid(), sig)
-
-    monkeypatch.setattr(Progress, "__call__", progress)
-    return sent
 
 
 def run(capsys, scene, out, extra):

@@ -21,9 +21,8 @@ from petsc4py import PETSc  # noqa: F401  (PETSc starts collectively: on every r
 
 from ancf_petsc.cli import main
 from ancf_petsc.io.checkpoint import FORMAT, checkpoint_path
-from ancf_petsc.io.progress import Progress
 from ancf_petsc.io.stream import partial_path
-from conftest import ROOT, example, world
+from conftest import ROOT, example, send_at, world
 
 SOFT = ["--set", "materials.steel.young=2e6"]
 CASES = {     # name: (scene, overrides, checkpoint_every)
@@ -96,20 +95,6 @@ def test_a_restarted_run_reproduces_the_uninterrupted_one(shared_tmp, capsys, ca
         assert s_cont[k] == s_full[k], k
     t, _, _, fattrs = read(cont)
     assert fattrs["complete"] == True and t[0] == 0.0        # noqa: E712 - the whole history
-
-
-def send_at(monkeypatch, t_stop, sig):
-    """The last rank sends itself ``sig`` at the first observed time >= t_stop."""
-    original = Progress.__call__
-    sent = []
-
-    def progress(self, t):
-        original(self, t)
-        if not sent and t >= t_stop and world().rank == world().size - 1:
-            sent.append(t)
-            os.kill(os.getpid(), sig)
-
-    monkeypatch.setattr(Progress, "__call__", progress)
 
 
 def test_sigterm_leaves_a_checkpoint_that_continues_the_run(shared_tmp, capsys, monkeypatch):
