@@ -32,6 +32,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--divisions", type=int, nargs=2, default=[200, 50])
     ap.add_argument("--sets", default=json.dumps(DEFAULT_SETS))
+    ap.add_argument("--partition", choices=("blocks", "graph"), default="blocks",
+                    help="the scene's [parallel] partition (graph: PT-Scotch)")
     ap.add_argument("--symmetric", action="store_true",
                     help="the tire under gravity instead of the follower pressure: a symmetric "
                          "tangent (K), for sets with \"pc\": \"cholesky\"")
@@ -48,7 +50,7 @@ def main():
     comm = PETSc.COMM_WORLD
     mpi = comm.tompi4py()
     a, b = args.divisions
-    over = [f"bodies.tire.divisions=[{a},{b}]"]
+    over = [f"bodies.tire.divisions=[{a},{b}]", f"parallel.partition={args.partition}"]
     if args.symmetric:
         over += ["loads=[]", "gravity={g=[0.0, 0.0, -9.81]}"]
     m = build_model(load_scene(ROOT / "examples" / "tire_large.toml", over), comm)

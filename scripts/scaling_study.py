@@ -173,32 +173,28 @@ def worker(args) -> dict:
             "memory_kb_per_plate": grown / (n * m)}
 
 
+def _fill_s(a) -> float:
+    """Seconds to write every element of ``a``."""
+    t = time.perf_counter()
+    a.fill(1.0)
+    return time.perf_counter() - t
+
+
 def _fresh_memory_ns_per_byte(mb: int = 64) -> float:
     """The cost of touching memory the process has not used before, per byte, less that of
     touching it again: on a VM whose free memory the host reclaims (this one: ~10 ns per
     byte, ~45 µs per 4 KB page) it dominates the set-up of large models."""
     import numpy as np
-    n = mb << 17                                  # doubles
-    t = time.perf_counter()
-    a = np.ones(n)
-    first = time.perf_counter() - t
-    t = time.perf_counter()
-    a[:] = 2.0
-    again = time.perf_counter() - t
-    del a
-    return max(0.0, first - again) / (8 * n) * 1e9
+    a = np.empty(mb << 17)                        # doubles, not yet touched
+    first, again = _fill_s(a), _fill_s(a)
+    return max(0.0, first - again) / a.nbytes * 1e9
 
 
 def _touch_fresh(nbytes: float) -> float:
     """Seconds to allocate and first touch ``nbytes`` of memory the process does not hold:
     what the set-up's own fresh memory costs at that moment, apart from its work."""
     import numpy as np
-    a = np.empty(max(1, int(nbytes) // 8))
-    t = time.perf_counter()
-    a.fill(1.0)
-    out = time.perf_counter() - t
-    del a
-    return out
+    return _fill_s(np.empty(max(1, int(nbytes) // 8)))
 
 
 def _resident_kb() -> float:

@@ -55,7 +55,7 @@ def _node_pairs(el_ptr, el_nodes, nfree):
             fill[el_nodes[i]] += 1
     out = np.empty((bound, 2), dtype=np.int64)
     stamp = np.full(n_loc, -1, dtype=np.int64)
-    nbr = np.empty(n_loc if n_loc < bound else bound, dtype=np.int64)
+    nbr = np.empty(min(n_loc, bound), dtype=np.int64)
     n = 0
     for A in range(n_loc):
         if nfree[A] <= 0:

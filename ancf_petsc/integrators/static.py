@@ -69,7 +69,8 @@ class StaticSolver(Integrator):
         if eqs is not None:
             configure_direct(snes.getKSP(), n_global, "mumps")
         snes.setFromOptions()
-        self.parameters["factorization"] = factorization(snes.getKSP())
+        self.factorization = factorization(snes.getKSP())     # "lu", "cholesky" or None
+        self.parameters["factorization"] = self.factorization
         x_prev = x.duplicate()
         xq = m.create_vec() if eqs is not None else None
         view = (lambda X: eqs.split(X, xq)) if eqs is not None else (lambda X: X)

@@ -131,11 +131,8 @@ def test_gamg_tire_agrees_with_the_direct_solve(shared_tmp, capsys):
     assert moved <= 1e-7 * np.linalg.norm(crowns["direct"])
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
-def test_scaling_study_reports_every_figure(tmp_path):
-    """scripts/scaling_study.py on a 96-plate tire, 1 rank: the JSON last line the issue
-    specifies (each figure maps a rank count to a list over plates) and the plot."""
+def scaling_study(tmp_path, *args) -> dict:
+    """The JSON last line of ``scripts/scaling_study.py --plates 96 --repeats 1 *args``."""
     import os
     import subprocess
     import sys
@@ -144,11 +141,31 @@ def test_scaling_study_reports_every_figure(tmp_path):
 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     res = subprocess.run([sys.executable, str(ROOT / "scripts" / "scaling_study.py"), "--plates",
-                          "96", "--ranks", "1", "--dynamic-steps", "1", "--repeats", "1",
-                          "--solver", "iterative", "--out-dir", str(tmp_path)],
+                          "96", "--repeats", "1", "--out-dir", str(tmp_path), *args],
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
     assert res.returncode == 0, res.stderr
-    out = json.loads(res.stdout.strip().splitlines()[-1])
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
+def test_scaling_study_setup_only_times_the_setup_and_its_fresh_memory(tmp_path):
+    """--setup-only: the set-up figures (its time, CPU, fresh memory and the time to touch as
+    much fresh memory) and nulls for the figures it skips."""
+    out = scaling_study(tmp_path, "--ranks", "1", "--setup-only")
+    for key in ("setup_s", "setup_cpu_s"):
+        assert out[key]["1"][0] > 0, key
+    assert isinstance(out["setup_fresh_mb"]["1"][0], float)   # RSS growth: ~0 at 96 plates
+    assert out["setup_touch_s"]["1"][0] >= 0
+    assert out["solve_s"]["1"] == [None] and out["step_s"]["1"] == [None]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
+def test_scaling_study_reports_every_figure(tmp_path):
+    """scripts/scaling_study.py on a 96-plate tire, 1 rank: the JSON last line the issue
+    specifies (each figure maps a rank count to a list over plates) and the plot."""
+    out = scaling_study(tmp_path, "--ranks", "1", "--dynamic-steps", "1", "--solver",
+                        "iterative")
     assert out["plates"] == [96] and out["ranks"] == [1]
     for key in ("setup_s", "residual_s", "jacobian_s", "solve_s", "step_s",
                 "memory_mb_per_rank", "ksp_iterations"):
@@ -163,21 +180,11 @@ def test_scaling_study_reports_every_figure(tmp_path):
 @pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
 def test_scaling_study_reports_the_graph_partition(tmp_path):
     """--partition graph on 2 ranks: the edge cut and ghost fraction maps of the JSON line."""
-    import os
-    import subprocess
-    import sys
-
-    from conftest import NO_PTSCOTCH, ROOT, has_ptscotch
+    from conftest import NO_PTSCOTCH, has_ptscotch
 
     if not has_ptscotch():
         pytest.skip(NO_PTSCOTCH)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "scaling_study.py"), "--plates",
-                          "96", "--ranks", "2", "--dynamic-steps", "0", "--repeats", "1",
-                          "--partition", "graph", "--out-dir", str(tmp_path)],
-                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
-    assert res.returncode == 0, res.stderr
-    out = json.loads(res.stdout.strip().splitlines()[-1])
+    out = scaling_study(tmp_path, "--ranks", "2", "--dynamic-steps", "0", "--partition", "graph")
     assert out["partition"] == "graph" and out["ranks"] == [2]
     assert 0 < out["edge_cut"]["2"][0] < 2 * 24 * 4 - 24          # the 24 x 4 tire's edges
     assert out["ghost_fraction"]["2"][0] >= out["ghost_fraction_total"]["2"][0] > 0
