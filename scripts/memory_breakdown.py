@@ -10,7 +10,8 @@ For each mesh (default 100 × 10, 200 × 50: 10³ and 10⁴ plates; 500 × 200 i
 one Jacobian evaluation (the first touch of its value arrays) — together what a static run
 holds before factorization, ``total`` — and after the mass matrix (assembled when first used:
 what a dynamic run adds, ``total_dynamic``), with the CPU time of ``build_model`` and the
-largest arrays the model holds. The JIT code is compiled on a small mesh first (not per
+largest arrays the model holds, and the arrays every rank holds for the whole mesh
+(``whole_mesh_*``: the same on any number of ranks, ``mpirun -n 2`` prints rank 0's). The JIT code is compiled on a small mesh first (not per
 plate). The last line is JSON {plates: {"stages_kb_per_plate": {...}, "total_kb_per_plate",
 "total_dynamic_kb_per_plate", "build_model_cpu_s", "arrays_kb_per_plate": {...}}}.
 """
@@ -57,6 +58,22 @@ def arrays(obj, path, floor, out, depth=0, seen=None):
     return out
 
 
+def whole_mesh_bytes(model) -> dict:
+    """{name: bytes} of the arrays every rank holds for the *whole* mesh, whatever its share
+    (the mesh description is not distributed: docs/notes.md, *Distributed setup*)."""
+    part = model.dofmap.partition
+    out = {"e_ref": model.e_ref.nbytes, "v0": model.v0.nbytes, "partition.eq": part.eq.nbytes,
+           "partition.owner": part.owner.nbytes,
+           "partition.el_ranks": sum(r.nbytes for r in part.el_ranks)}
+    for b in model.bodies:
+        out[f"{b.name}.nodes_e0"] = b.nodes_e0.nbytes
+        out[f"{b.name}.conn"] = b.conn.nbytes
+        extra = (b.mesh.extra or {}) if b.mesh is not None else {}
+        out[f"{b.name}.mesh_sizes"] = sum(v.nbytes for v in extra.values()
+                                          if isinstance(v, np.ndarray))
+    return out
+
+
 def measure(around: int, across: int) -> dict:
     from petsc4py import PETSc
 
@@ -90,11 +107,15 @@ def measure(around: int, across: int) -> dict:
     model.mass.mat
     stage("mass_matrix")
     held = arrays(model, "model", 512 * plates, {})
+    whole = whole_mesh_bytes(model)
     for o in (x, v, f, J):
         o.destroy()
     return {"free_coordinates": model.dofmap.n_global, "stages_kb_per_plate": stages,
             "total_kb_per_plate": static, "total_dynamic_kb_per_plate": (last - r0) / plates,
             "build_model_cpu_s": cpu,
+            "whole_mesh_kb_per_plate": sum(whole.values()) / plates / 1024,
+            "whole_mesh_bytes_per_node": sum(whole.values()) / model.dofmap.n_nodes,
+            "whole_mesh_arrays_kb_per_plate": {k: b / plates / 1024 for k, b in whole.items()},
             "arrays_kb_per_plate": {k: b / plates / 1024 for k, b in held.items()}}
 
 
@@ -114,8 +135,11 @@ def main() -> int:
     warm.residual(0.5, x, None, f)
     warm.jacobian(0.5, x, None, 0.0, 0.0, J)
     out = {}
+    rank0 = PETSc.COMM_WORLD.getRank() == 0
     for around, across in meshes:
         r = out[around * across] = measure(around, across)
+        if not rank0:
+            continue
         print(f"{around * across} plates ({r['free_coordinates']} free coordinates), "
               f"build_model {r['build_model_cpu_s']:.2f} s CPU")
         for k, kb in r["stages_kb_per_plate"].items():
@@ -123,7 +147,10 @@ def main() -> int:
         print(f"  {'total (static)':24s} {r['total_kb_per_plate']:7.1f} KB per plate")
         print(f"  {'total with M (dynamic)':24s} {r['total_dynamic_kb_per_plate']:7.1f} KB per plate; arrays: "
               + ", ".join(f"{k} {kb:.1f}" for k, kb in r["arrays_kb_per_plate"].items()))
-    print(json.dumps(out))
+        print(f"  {'whole mesh, every rank':24s} {r['whole_mesh_kb_per_plate']:7.2f} KB per plate "
+              f"({r['whole_mesh_bytes_per_node']:.0f} B per node)")
+    if rank0:
+        print(json.dumps(out))
     return 0
 
 

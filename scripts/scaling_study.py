@@ -8,7 +8,9 @@ the model and measures, every figure the maximum over the ranks:
 
 * ``setup_s``: build_model (mesh, dof map and matrix pattern, reference data, terms) plus
   one Jacobian matrix, after a 96-plate model has loaded the compiled kernels;
-  ``setup_cpu_s`` its process CPU time, ``setup_fresh_mb`` the resident memory it added (the
+  ``setup_cpu_s`` its process CPU time, split into ``setup_user_s`` (the set-up's own work)
+  and ``setup_sys_s`` (the kernel's, here almost all page faults: ``setup_page_faults``
+  minor faults), ``setup_fresh_mb`` the resident memory it added (the
   largest rank), ``setup_touch_s`` the time to first touch as much fresh memory right after
   it (what the set-up pays the machine for its memory, apart from its own work; the largest
   rank; ``--setup-only`` stops there), and ``fresh_memory_ns_per_byte`` what touching memory
@@ -23,7 +25,8 @@ the model and measures, every figure the maximum over the ranks:
   tangent, linear solve), ``ksp_iterations`` = mean Krylov iterations per linear solve;
 * ``dynamic_step_s``: mean wall time of one ts_alpha step (``--dynamic-steps`` steps of
   dt = 1e-4 s from rest, the pressure ramped over 1 s);
-* ``memory_mb_per_rank``: the peak resident memory of a rank (getrusage), and
+* ``memory_mb_per_rank``: the peak resident memory of a rank (getrusage; the largest rank,
+  ``memory_mb_by_rank`` every rank's), and
   ``memory_kb_per_plate``: the growth of the peak over the resident memory before
   build_model (the interpreter, PETSc, numba: ~200 MB a rank), summed over the ranks, per
   plate;
@@ -31,6 +34,11 @@ the model and measures, every figure the maximum over the ranks:
   default blocks): ``edge_cut`` (dual-graph edges between elements of different ranks),
   ``ghost_fraction`` (ghost / owned coordinates, the largest over the ranks) and
   ``ghost_fraction_total`` (summed over the ranks), all 0 on one rank.
+
+``--rounds N`` runs every (size, rank count) N times, the rank counts interleaved (1 2 1 2
+...), and keeps for each the run with the fastest Newton step (with ``--setup-only``: set-up):
+on a machine whose speed drifts from run to run, each rank count's best against the other's,
+measured side by side; ``step_s_rounds`` (``setup_s_rounds``) records every round.
 
 The solver is the package's default by size unless ``--solver direct|iterative`` (which
 passes ``-ancf_pc_type lu`` or ``-ancf_ksp_type gmres``). Writes PNG plots into ``--out-dir``
@@ -63,9 +71,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
 DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200),
              200000: (1000, 200)}
-FIGURES = ("setup_s", "setup_cpu_s", "setup_fresh_mb", "setup_touch_s",
+FIGURES = ("setup_s", "setup_cpu_s", "setup_user_s", "setup_sys_s", "setup_page_faults",
+           "setup_fresh_mb", "setup_touch_s",
            "fresh_memory_ns_per_byte", "residual_s",
-           "jacobian_s", "solve_s", "step_s", "dynamic_step_s", "memory_mb_per_rank",
+           "jacobian_s", "solve_s", "step_s", "dynamic_step_s", "memory_mb_per_rank", "memory_mb_by_rank",
            "memory_kb_per_plate", "ksp_iterations", "free_coordinates", "edge_cut", "ghost_fraction",
            "ghost_fraction_total")
 
@@ -101,17 +110,22 @@ def worker(args) -> dict:
     fresh_ns = _fresh_memory_ns_per_byte()
     base_kb = _resident_kb()                       # the interpreter, PETSc, numba, ...
     mpi.Barrier()
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0, u0 = time.perf_counter(), time.process_time(), resource.getrusage(resource.RUSAGE_SELF)
     model = build_model(scene, comm)
     J = model.create_mat()
     setup = tmax(time.perf_counter() - t0)
     setup_cpu = tmax(time.process_time() - c0)
+    u1 = resource.getrusage(resource.RUSAGE_SELF)
+    setup_user = tmax(u1.ru_utime - u0.ru_utime)       # the set-up's own work ...
+    setup_sys = tmax(u1.ru_stime - u0.ru_stime)        # ... and the kernel's: page faults
+    setup_faults = mpi.allreduce(u1.ru_minflt - u0.ru_minflt, op=_max())
     fresh_kb = _resident_kb() - base_kb
     setup_fresh_kb = mpi.allreduce(fresh_kb, op=_max())
     setup_touch = tmax(_touch_fresh(fresh_kb * 1024))
     if args.setup_only:
         return {"plates": n * m, "ranks": comm.getSize(), "setup_s": setup,
-                "setup_cpu_s": setup_cpu, "setup_fresh_mb": setup_fresh_kb / 1024,
+                "setup_cpu_s": setup_cpu, "setup_user_s": setup_user, "setup_sys_s": setup_sys,
+                "setup_page_faults": setup_faults, "setup_fresh_mb": setup_fresh_kb / 1024,
                 "setup_touch_s": setup_touch, "fresh_memory_ns_per_byte": fresh_ns}
     x, v = model.initial_state()
     f = model.create_vec()
@@ -162,7 +176,9 @@ def worker(args) -> dict:
             "partition": args.partition, "partitioner": model.dofmap.partitioner,
             "edge_cut": quality.edge_cut, "ghost_fraction": quality.ghost_fraction_max,
             "ghost_fraction_total": quality.ghost_fraction_total,
-            "setup_s": setup, "setup_cpu_s": setup_cpu, "setup_fresh_mb": setup_fresh_kb / 1024,
+            "setup_s": setup, "setup_cpu_s": setup_cpu, "setup_user_s": setup_user,
+            "setup_sys_s": setup_sys, "setup_page_faults": setup_faults,
+            "setup_fresh_mb": setup_fresh_kb / 1024,
             "setup_touch_s": setup_touch,
             "fresh_memory_ns_per_byte": fresh_ns,
             "residual_s": residual, "jacobian_s": jacobian,
@@ -170,6 +186,7 @@ def worker(args) -> dict:
             "newton_iterations": stats.newton_iterations, "ksp_iterations": ksp_its,
             "linear_solver": getattr(integ, "linear_solver", None),
             "dynamic_step_s": dyn, "memory_mb_per_rank": max(peaks) / 1024.0,
+            "memory_mb_by_rank": [k / 1024.0 for k in peaks],
             "memory_kb_per_plate": grown / (n * m)}
 
 
@@ -234,6 +251,25 @@ def run_one(plates, ranks, args) -> dict | None:
     return out
 
 
+def _report(x: dict | None, plates: int, args) -> None:
+    """One worker run's figures, on standard error."""
+    if x and args.setup_only:
+        print(f"  setup {x['setup_s']:.2f} s ({x['setup_s'] / plates * 1e3:.3f} ms/plate; user "
+              f"{x['setup_user_s'] / plates * 1e3:.3f} ms/plate, system "
+              f"{x['setup_sys_s']:.2f} s, {x['setup_page_faults']} page faults), of which "
+              f"touching its {x['setup_fresh_mb']:.0f} MB of fresh memory "
+              f"{x['setup_touch_s']:.2f} s", file=sys.stderr, flush=True)
+    elif x:
+        print(f"  setup {x['setup_s']:.2f} s, residual {x['residual_s'] * 1e3:.1f} ms, "
+              f"jacobian {x['jacobian_s'] * 1e3:.1f} ms, solve {x['solve_s']:.2f} s "
+              f"({x['linear_solver']}, {x['ksp_iterations']:.1f} its), step "
+              f"{x['step_s']:.2f} s, {x['memory_mb_per_rank']:.0f} MB/rank, "
+              f"{x['memory_kb_per_plate']:.0f} KB/plate, {x['partitioner']} "
+              f"partition: edge cut {x['edge_cut']}, ghost fraction "
+              f"{x['ghost_fraction']:.4f} (max), {x['ghost_fraction_total']:.4f} "
+              "(total)", file=sys.stderr, flush=True)
+
+
 def plots(record, out_dir: pathlib.Path):
     import matplotlib
     matplotlib.use("Agg")
@@ -283,7 +319,12 @@ def main():
     ap.add_argument("--partition", choices=("blocks", "graph"), default="blocks",
                     help="element partition ([parallel] partition; graph: PT-Scotch unless "
                          "-ancf_partition_mat_partitioning_type says otherwise)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="best of N residuals and Jacobians in each run")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="run each (plates, ranks) N times, the rank counts interleaved, and "
+                         "keep each one's run with the fastest Newton step (set-up with "
+                         "--setup-only); every round's figure is recorded")
     ap.add_argument("--dynamic-steps", type=int, default=2)
     ap.add_argument("--setup-only", action="store_true",
                     help="measure the set-up only (no residual, Jacobian or solves)")
@@ -301,36 +342,36 @@ def main():
         if MPI.COMM_WORLD.rank == 0:
             print(json.dumps(out), flush=True)
         return 0
+    if args.rounds < 1 or args.repeats < 1:
+        ap.error("--rounds and --repeats must be at least 1")
     plates = args.plates or ([1000, 10000] if args.quick else [1000, 10000, 100000])
     out_dir = pathlib.Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    runs = {}
+    key = "setup_s" if args.setup_only else "step_s"     # what picks the best round
+    runs, rounds = {}, {}
     for p in plates:
+        for k in range(args.rounds):                  # the rank counts interleaved: 1 2 1 2 ...
+            for r in args.ranks:
+                print(f"{p} plates on {r} rank{'s' if r > 1 else ''}"
+                      + (f" (round {k + 1} of {args.rounds})" if args.rounds > 1 else "") + " ...",
+                      file=sys.stderr, flush=True)
+                x = run_one(p, r, args)
+                rounds.setdefault((p, r), []).append(x)
+                _report(x, p, args)
         for r in args.ranks:
-            print(f"{p} plates on {r} rank{'s' if r > 1 else ''} ...", file=sys.stderr, flush=True)
-            runs[(p, r)] = run_one(p, r, args)
-            x = runs[(p, r)]
-            if x and args.setup_only:
-                print(f"  setup {x['setup_s']:.2f} s ({x['setup_s'] / p * 1e3:.3f} ms/plate), "
-                      f"of which touching its {x['setup_fresh_mb']:.0f} MB of fresh memory "
-                      f"{x['setup_touch_s']:.2f} s", file=sys.stderr, flush=True)
-            elif x:
-                print(f"  setup {x['setup_s']:.2f} s, residual {x['residual_s'] * 1e3:.1f} ms, "
-                      f"jacobian {x['jacobian_s'] * 1e3:.1f} ms, solve {x['solve_s']:.2f} s "
-                      f"({x['linear_solver']}, {x['ksp_iterations']:.1f} its), step "
-                      f"{x['step_s']:.2f} s, {x['memory_mb_per_rank']:.0f} MB/rank, "
-                      f"{x['memory_kb_per_plate']:.0f} KB/plate, {x['partitioner']} "
-                      f"partition: edge cut {x['edge_cut']}, ghost fraction "
-                      f"{x['ghost_fraction']:.4f} (max), {x['ghost_fraction_total']:.4f} "
-                      "(total)", file=sys.stderr, flush=True)
+            done = rounds[(p, r)]
+            runs[(p, r)] = None if None in done else min(done, key=lambda x: x[key])
     record = {"plates": plates, "ranks": args.ranks, "solver": args.solver,
               "partition": args.partition}
-    for key in FIGURES:
-        record[key] = {str(r): [None if runs[(p, r)] is None else runs[(p, r)].get(key)
+    for fig in FIGURES:
+        record[fig] = {str(r): [None if runs[(p, r)] is None else runs[(p, r)].get(fig)
                                 for p in plates] for r in args.ranks}
     record["linear_solver"] = {str(r): [None if runs[(p, r)] is None else
                                         runs[(p, r)].get("linear_solver") for p in plates]
                                for r in args.ranks}
+    record["rounds"] = args.rounds
+    record[key + "_rounds"] = {str(r): [[None if x is None else x[key] for x in rounds[(p, r)]]
+                                        for p in plates] for r in args.ranks}
     record["plot"] = str(plots(record, out_dir))
     (out_dir / "scaling_study.json").write_text(json.dumps(record, indent=1))
     print(json.dumps(record))

@@ -159,6 +159,20 @@ def test_scaling_study_setup_only_times_the_setup_and_its_fresh_memory(tmp_path)
     assert out["solve_s"]["1"] == [None] and out["step_s"]["1"] == [None]
 
 
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
+def test_scaling_study_rounds_keep_each_rank_counts_best_run(tmp_path):
+    """--rounds 2: two interleaved runs of each rank count, all recorded; the figures are those
+    of the faster round (its set-up, and the user/system split of that run's CPU time)."""
+    out = scaling_study(tmp_path, "--ranks", "1", "2", "--rounds", "2", "--setup-only")
+    assert out["rounds"] == 2
+    for r in ("1", "2"):
+        (samples,) = out["setup_s_rounds"][r]
+        assert len(samples) == 2 and all(t > 0 for t in samples)
+        assert out["setup_s"][r] == [min(samples)]
+        assert out["setup_user_s"][r][0] >= 0 and out["setup_sys_s"][r][0] >= 0
+        assert out["setup_page_faults"][r][0] >= 0
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
 def test_scaling_study_reports_every_figure(tmp_path):
@@ -212,3 +226,49 @@ def test_run_options_yield_to_the_command_line():
     with solvers.scoped_options("ancf_", solvers.run_options(model_of("tire_large.toml"))):
         assert opts.getInt("ancf_mat_mumps_icntl_7") == 2
     assert not opts.hasName("ancf_mat_mumps_icntl_7")
+
+
+def test_whole_mesh_arrays_are_the_same_on_every_rank_count():
+    """scripts/memory_breakdown.py's ``whole_mesh_bytes``: the arrays every rank holds for the
+    whole 24 x 4 tire (120 nodes, 96 plates), sized by the whole mesh on any number of ranks
+    (docs/notes.md, *Distributed setup*)."""
+    import importlib.util
+
+    from conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("memory_breakdown",
+                                                  ROOT / "scripts" / "memory_breakdown.py")
+    mb = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mb)
+    m = model_of("tire_large.toml", "bodies.tire.divisions=[24,4]")
+    got = mb.whole_mesh_bytes(m)
+    nodes, plates = 24 * 5, 96
+    assert m.dofmap.n_nodes == nodes
+    per_node = {"e_ref": 96, "v0": 96, "partition.eq": 96, "partition.owner": 8,
+                "tire.nodes_e0": 96}
+    per_plate = {"partition.el_ranks": 8, "tire.conn": 32, "tire.mesh_sizes": 16}
+    want = {k: b * nodes for k, b in per_node.items()} | {k: b * plates
+                                                           for k, b in per_plate.items()}
+    assert got == want
+
+
+@pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")
+def test_schur_substructuring_bench_solves_the_assembled_system():
+    """scripts/bench_schur_dd.py on the 24 x 4 tire, 2 ranks: the interface is the node ring
+    between the two halves (24 nodes x 12 coordinates) and the substructured solve meets the
+    assembled matrix to round-off."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    res = subprocess.run(["mpirun", "-n", "2", sys.executable,
+                          str(ROOT / "scripts" / "bench_schur_dd.py"), "--divisions", "24", "4"],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["interface"] == 24 * 12 and out["interface_local"] == [288, 288]
+    assert out["residual"] < 1e-10
