@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import pathlib
-import subprocess
 import sys
 import time
+
+from _mpirun import run_worker   # scripts/_mpirun.py (this script's directory is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
@@ -62,17 +62,8 @@ def worker(args) -> dict:
 
 
 def run_one(ranks, partition, args) -> dict | None:
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1",
-               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    cmd = ["mpirun", "-n", str(ranks), sys.executable, __file__, "--worker", "--plates",
-           str(args.plates), "--partition", partition] + args.petsc_args
-    res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
-                         timeout=args.timeout)
-    if res.returncode != 0:
-        print(f"  {partition} on {ranks} ranks FAILED:\n{res.stderr[-2000:]}", file=sys.stderr)
-        return None
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    return run_worker(__file__, ranks, ["--plates", str(args.plates), "--partition", partition]
+                      + args.petsc_args, args.timeout, f"{partition} on {ranks} ranks")
 
 
 def main():

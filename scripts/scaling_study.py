@@ -63,9 +63,10 @@ import argparse
 import json
 import os
 import pathlib
-import subprocess
 import sys
 import time
+
+from _mpirun import run_worker   # scripts/_mpirun.py (this script's directory is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "tire_large.toml"
@@ -231,23 +232,16 @@ def _max():
 # ------------------------------------------------------------------ driver
 def run_one(plates, ranks, args) -> dict | None:
     n, m = DIVISIONS[plates]
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1",
-               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    cmd = ["mpirun", "-n", str(ranks), sys.executable, __file__, "--worker", "--divisions",
-           str(n), str(m), "--repeats", str(args.repeats), "--dynamic-steps",
-           str(args.dynamic_steps), "--partition", args.partition]
-    cmd += ["--setup-only"] if args.setup_only else []
-    cmd += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
+    worker_args = ["--divisions", str(n), str(m), "--repeats", str(args.repeats),
+                   "--dynamic-steps", str(args.dynamic_steps), "--partition", args.partition]
+    worker_args += ["--setup-only"] if args.setup_only else []
+    worker_args += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
         args.solver, []) + args.petsc_args                # e.g. -ancf_partition_mat_partitioning_*
     t = time.perf_counter()
-    res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
-                         timeout=args.timeout)
-    if res.returncode != 0:
-        print(f"  {plates} plates on {ranks} ranks FAILED:\n{res.stderr[-2000:]}", file=sys.stderr)
-        return None
-    out = json.loads(res.stdout.strip().splitlines()[-1])
-    out["wall_s"] = time.perf_counter() - t
+    out = run_worker(__file__, ranks, worker_args, args.timeout,
+                     f"{plates} plates on {ranks} ranks")
+    if out is not None:
+        out["wall_s"] = time.perf_counter() - t
     return out
 
 
