@@ -18,6 +18,7 @@ every gradient vector; used by ``static`` and by ``ts_alpha`` on scenes without 
 GMRES(:data:`GMRES_RESTART`) preconditioned by GAMG on node-vector blocks (block size 3,
 :attr:`~..assembly.dofmap.DofMap.block_size`), with :data:`GAMG_OPTIONS` (SOR in the
 smoothers, graph threshold 0.05), above :data:`ITERATIVE_ABOVE` unknowns; direct below.
+In static solves the iterative tolerances follow Eisenstat–Walker (:data:`EW_VERSION`).
 ``-ancf_ksp_type`` / ``-ancf_pc_type`` (or the scene's ``petsc_options``) override the choice
 either way: ``preonly``, ``lu`` or ``cholesky`` select the direct solve, any other value the
 iterative one (then tuned by every ``-ancf_ksp_*``, ``-ancf_pc_gamg_*``, ``-ancf_mg_levels_*``
@@ -38,7 +39,8 @@ from contextlib import contextmanager
 import numpy as np
 from petsc4py import PETSc
 
-__all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "run_options", "DirectSolver",
+__all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "EW_VERSION", "run_options",
+           "DirectSolver",
            "NewtonTest", "scoped_options",
            "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
            "solver_type_for"]
@@ -59,7 +61,15 @@ GAMG_OPTIONS = {"pc_gamg_threshold": 0.05, "mg_levels_pc_type": "sor"}
 command line and the scene's petsc_options win): a graph threshold of 0.05 and SOR inside
 the Chebyshev smoothers halve the iterations on the tire (docs/notes.md)."""
 KSP_RTOL = 1e-8
-"""Relative residual tolerance of the iterative linear solves (inexact Newton)."""
+"""Relative residual tolerance of the iterative linear solves (ts_alpha's Newton)."""
+EW_VERSION = 1
+"""Eisenstat–Walker forcing terms (their choice 1) set the tolerance of each iterative
+linear solve of a *static* Newton solve (``configure_snes(..., inexact=True)``): loose
+while the residual is large, tightening as Newton converges. On the pressurized tire at 10⁴
+plates (docs/notes.md, *Inexact Newton*) 1.86× faster on one rank and 1.8× on two than
+:data:`KSP_RTOL` in every solve, the same equilibrium to 2e-15 m. Not in ts_alpha, where
+it doubled the Newton iterations of a step (14 → 28–30 in 5 steps, each with a new GAMG
+set-up) and ran 1.3–1.5× slower (choices 2 and 1). ``-ancf_snes_ksp_ew false`` turns it off, ``-ancf_snes_ksp_ew_*`` tune it."""
 KSP_MAX_IT = 1000
 GMRES_RESTART = 200
 
@@ -230,12 +240,14 @@ def configure_iterative(ksp: PETSc.KSP, near_null=None):
 
 
 def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
-                   mat: PETSc.Mat | None = None, symmetric: bool = False) -> str:
+                   mat: PETSc.Mat | None = None, symmetric: bool = False,
+                   inexact: bool = False) -> str:
     """Newton with line search, the scene's tolerances (:class:`NewtonTest`), and the linear
     solver of :func:`linear_solver_kind`: a direct solve sized to the system (LDLᵀ when
     ``symmetric``, :func:`configure_direct`), or GMRES + GAMG with ``near_null`` (a
     ``PETSc.NullSpace``, set on the Jacobian matrix ``mat``, default the SNES's: call after
-    ``snes.setJacobian``). Returns the kind chosen."""
+    ``snes.setJacobian``), its tolerances by Eisenstat–Walker (:data:`EW_VERSION`) when
+    ``inexact``. Returns the kind chosen."""
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
@@ -248,6 +260,9 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
             if P is not None:
                 P.setNearNullSpace(near_null)
         configure_iterative(snes.getKSP(), near_null)
+        if inexact:
+            snes.setUseEW(True)
+            snes.setParamsEW(version=EW_VERSION)
     else:
         configure_direct(snes.getKSP(), n_global, symmetric=symmetric)
     return kind

@@ -59,7 +59,8 @@ class StaticSolver(Integrator):
         snes.setFunction(function, f)
         snes.setJacobian(jacobian, J, J)
         self.linear_solver = configure_snes(snes, s, n_global, near_null,
-                                            symmetric=eqs is None and m.symmetric_tangent)
+                                            symmetric=eqs is None and m.symmetric_tangent,
+                                            inexact=True)
         self.ksp_iterations = 0                  # Krylov iterations of the run (1 per direct solve)
         self.parameters["linear_solver"] = self.linear_solver
         # full Newton steps: the load stepping (halved on a failure) is the globalization;
@@ -71,6 +72,10 @@ class StaticSolver(Integrator):
         snes.setFromOptions()
         self.factorization = factorization(snes.getKSP())     # "lu", "cholesky" or None
         self.parameters["factorization"] = self.factorization
+        # the iterative solves' tolerance: Eisenstat-Walker (solvers.EW_VERSION) or fixed
+        self.parameters["linear_rtol"] = (None if self.factorization else
+                                          "eisenstat-walker" if snes.getUseEW()
+                                          else snes.getKSP().getTolerances()[0])
         x_prev = x.duplicate()
         xq = m.create_vec() if eqs is not None else None
         view = (lambda X: eqs.split(X, xq)) if eqs is not None else (lambda X: X)

@@ -112,10 +112,13 @@ TIRE = ["bodies.tire.divisions=[24,4]", "probes=[{name=\"crown\", body=\"tire\",
 
 def test_gamg_tire_agrees_with_the_direct_solve(shared_tmp, capsys):
     """The pressurized tire, static: GMRES + GAMG (selected by -ancf_ksp_type gmres, here
-    through the scene's petsc_options) gives the direct solve's equilibrium."""
-    crowns, params = {}, {}
+    through the scene's petsc_options) gives the direct solve's equilibrium, with the
+    Eisenstat-Walker tolerances by default and with the fixed one when they are turned off."""
+    crowns, params, rtol = {}, {}, {}
     for name, extra in (("direct", []),
-                        ("gamg", ['integrator.petsc_options={ksp_type="gmres"}'])):
+                        ("gamg", ['integrator.petsc_options={ksp_type="gmres"}']),
+                        ("gamg_fixed", ['integrator.petsc_options={ksp_type="gmres", '
+                                        'snes_ksp_ew="false"}'])):
         out = shared_tmp / f"{name}.h5"
         args = ["run", str(example("tire_large.toml")), "--out", str(out), "--quiet"]
         for o in TIRE + extra:
@@ -125,10 +128,13 @@ def test_gamg_tire_agrees_with_the_direct_solve(shared_tmp, capsys):
         world().Barrier()
         with h5py.File(out, "r") as f:
             crowns[name] = f["probes/crown"][-1]
-            params[name] = json.loads(f.attrs["integrator_parameters"])["linear_solver"]
-    assert params == {"direct": "direct", "gamg": "iterative"}
-    moved = np.linalg.norm(crowns["direct"] - crowns["gamg"])
-    assert moved <= 1e-7 * np.linalg.norm(crowns["direct"])
+            p = json.loads(f.attrs["integrator_parameters"])
+            params[name], rtol[name] = p["linear_solver"], p["linear_rtol"]
+    assert params == {"direct": "direct", "gamg": "iterative", "gamg_fixed": "iterative"}
+    assert rtol == {"direct": None, "gamg": "eisenstat-walker", "gamg_fixed": solvers.KSP_RTOL}
+    for name in ("gamg", "gamg_fixed"):
+        moved = np.linalg.norm(crowns["direct"] - crowns[name])
+        assert moved <= 1e-7 * np.linalg.norm(crowns["direct"]), name
 
 
 def scaling_study(tmp_path, *args) -> dict:
