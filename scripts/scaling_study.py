@@ -22,7 +22,10 @@ the model and measures, every figure the maximum over the ranks:
 * the static solve of the scene (one load step, Newton): ``solve_s`` = mean time of one linear
   solve (PETSc events PCSetUp + KSPSolve per Newton iteration: factorization and solve, or
   GAMG set-up and GMRES), ``step_s`` = mean wall time of one Newton iteration (residual,
-  tangent, linear solve), ``ksp_iterations`` = mean Krylov iterations per linear solve;
+  tangent, linear solve), ``ksp_iterations`` = mean Krylov iterations per linear solve,
+  ``static_s`` the whole static solve and ``newton_iterations`` its Newton iterations (with
+  the iterative solver's Eisenstat–Walker tolerances more and cheaper ones than with a fixed
+  tolerance);
 * ``dynamic_step_s``: mean wall time of one ts_alpha step (``--dynamic-steps`` steps of
   dt = 1e-4 s from rest, the pressure ramped over 1 s);
 * ``memory_mb_per_rank``: the peak resident memory of a rank (getrusage; the largest rank,
@@ -73,10 +76,10 @@ SCENE = ROOT / "examples" / "tire_large.toml"
 DIVISIONS = {96: (24, 4), 1000: (100, 10), 10000: (200, 50), 100000: (500, 200),
              200000: (1000, 200)}
 FIGURES = ("setup_s", "setup_cpu_s", "setup_user_s", "setup_sys_s", "setup_page_faults",
-           "setup_fresh_mb", "setup_touch_s",
-           "fresh_memory_ns_per_byte", "residual_s",
-           "jacobian_s", "solve_s", "step_s", "dynamic_step_s", "memory_mb_per_rank", "memory_mb_by_rank",
-           "memory_kb_per_plate", "ksp_iterations", "free_coordinates", "edge_cut", "ghost_fraction",
+           "setup_fresh_mb", "setup_touch_s", "fresh_memory_ns_per_byte", "residual_s",
+           "jacobian_s", "solve_s", "step_s", "static_s", "newton_iterations",
+           "dynamic_step_s", "memory_mb_per_rank", "memory_mb_by_rank", "memory_kb_per_plate",
+           "ksp_iterations", "free_coordinates", "edge_cut", "ghost_fraction",
            "ghost_fraction_total")
 
 
@@ -183,7 +186,7 @@ def worker(args) -> dict:
             "setup_touch_s": setup_touch,
             "fresh_memory_ns_per_byte": fresh_ns,
             "residual_s": residual, "jacobian_s": jacobian,
-            "solve_s": lin / newton, "step_s": static_wall / newton,
+            "solve_s": lin / newton, "step_s": static_wall / newton, "static_s": static_wall,
             "newton_iterations": stats.newton_iterations, "ksp_iterations": ksp_its,
             "linear_solver": getattr(integ, "linear_solver", None),
             "dynamic_step_s": dyn, "memory_mb_per_rank": max(peaks) / 1024.0,
@@ -235,8 +238,8 @@ def run_one(plates, ranks, args) -> dict | None:
     worker_args = ["--divisions", str(n), str(m), "--repeats", str(args.repeats),
                    "--dynamic-steps", str(args.dynamic_steps), "--partition", args.partition]
     worker_args += ["--setup-only"] if args.setup_only else []
-    worker_args += {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}.get(
-        args.solver, []) + args.petsc_args                # e.g. -ancf_partition_mat_partitioning_*
+    solver = {"direct": ["-ancf_pc_type", "lu"], "iterative": ["-ancf_ksp_type", "gmres"]}
+    worker_args += solver.get(args.solver, []) + args.petsc_args   # e.g. -ancf_partition_*
     t = time.perf_counter()
     out = run_worker(__file__, ranks, worker_args, args.timeout,
                      f"{plates} plates on {ranks} ranks")
