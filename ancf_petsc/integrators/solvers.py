@@ -65,11 +65,12 @@ KSP_RTOL = 1e-8
 EW_VERSION = 1
 """Eisenstat–Walker forcing terms (their choice 1) set the tolerance of each iterative
 linear solve of a *static* Newton solve (``configure_snes(..., inexact=True)``): loose
-while the residual is large, tightening as Newton converges. On the pressurized tire at 10⁴
-plates (docs/notes.md, *Inexact Newton*) 1.86× faster on one rank and 1.8× on two than
-:data:`KSP_RTOL` in every solve, the same equilibrium to 2e-15 m. Not in ts_alpha, where
-it doubled the Newton iterations of a step (14 → 28–30 in 5 steps, each with a new GAMG
-set-up) and ran 1.3–1.5× slower (choices 2 and 1). ``-ancf_snes_ksp_ew false`` turns it off, ``-ancf_snes_ksp_ew_*`` tune it."""
+while the residual is large, tightening as Newton converges. On the pressurized tire
+(docs/notes.md, *Inexact Newton*) than :data:`KSP_RTOL` in every solve: 1.86× faster on one
+rank and 1.8× on two at 10⁴ plates, 1.56× at 10⁵ on two, the same equilibrium to 2e-15 m.
+Not in ts_alpha, where it doubled the Newton iterations of a step (14 → 28–30 in 5 steps,
+each with a new GAMG set-up) and ran 1.3–1.5× slower (choices 2 and 1).
+``-ancf_snes_ksp_ew false`` turns it off, ``-ancf_snes_ksp_ew_*`` tune it."""
 KSP_MAX_IT = 1000
 GMRES_RESTART = 200
 
