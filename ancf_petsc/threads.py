@@ -9,8 +9,9 @@ against each other. So when more than one rank shares a node, each rank's BLAS g
 
 (one thread per rank on this 2-core machine under ``mpirun -n 2``). One rank alone keeps the
 BLAS's own default. The cap applies to the BLAS libraries loaded so far (threadpoolctl) and,
-through ``OPENBLAS_NUM_THREADS``, to those loaded later (scipy's). A thread count set by the user (``OPENBLAS_NUM_THREADS``,
-``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``, ``BLIS_NUM_THREADS``) always wins. The count in
+through ``OPENBLAS_NUM_THREADS``, to those loaded later (scipy's). A thread count set by the
+user (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``,
+``BLIS_NUM_THREADS``) always wins. The count in
 effect is recorded in every result (:func:`blas_threads`).
 """
 

@@ -172,8 +172,8 @@ def main() -> int:
     F.setMumpsIcntl(26, 0)                        # interior solves: MUMPS uses A_II alone
     b_loc = np.zeros(n_loc)
     b_loc[:dm.n_owned] = rhs.getArray(readonly=True)
-    w, y, Aw = PETSc.Vec().createSeq(n_loc, comm=PETSc.COMM_SELF), None, A.createVecLeft()
-    y = w.duplicate()
+    w = PETSc.Vec().createSeq(n_loc, comm=PETSc.COMM_SELF)
+    y, Aw = w.duplicate(), A.createVecLeft()
     t = clock()
     w.setArray(np.where(interior, b_loc, 0.0))
     F.solve(w, y)                                 # y = A_II⁻¹ b_I

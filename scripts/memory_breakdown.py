@@ -11,8 +11,8 @@ one Jacobian evaluation (the first touch of its value arrays) — together what 
 holds before factorization, ``total`` — and after the mass matrix (assembled when first used:
 what a dynamic run adds, ``total_dynamic``), with the CPU time of ``build_model`` and the
 largest arrays the model holds, and the arrays every rank holds for the whole mesh
-(``whole_mesh_*``: the same on any number of ranks, ``mpirun -n 2`` prints rank 0's). The JIT code is compiled on a small mesh first (not per
-plate). The last line is JSON {plates: {"stages_kb_per_plate": {...}, "total_kb_per_plate",
+(``whole_mesh_*``: the same on any number of ranks; ``mpirun -n 2`` prints rank 0's). The
+JIT code is compiled on a small mesh first (not per plate). The last line is JSON {plates: {"stages_kb_per_plate": {...}, "total_kb_per_plate",
 "total_dynamic_kb_per_plate", "build_model_cpu_s", "arrays_kb_per_plate": {...}}}.
 """
 

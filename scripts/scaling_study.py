@@ -114,23 +114,23 @@ def worker(args) -> dict:
     fresh_ns = _fresh_memory_ns_per_byte()
     base_kb = _resident_kb()                       # the interpreter, PETSc, numba, ...
     mpi.Barrier()
-    t0, c0, u0 = time.perf_counter(), time.process_time(), resource.getrusage(resource.RUSAGE_SELF)
+    t0, u0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
     model = build_model(scene, comm)
     J = model.create_mat()
     setup = tmax(time.perf_counter() - t0)
-    setup_cpu = tmax(time.process_time() - c0)
     u1 = resource.getrusage(resource.RUSAGE_SELF)
-    setup_user = tmax(u1.ru_utime - u0.ru_utime)       # the set-up's own work ...
-    setup_sys = tmax(u1.ru_stime - u0.ru_stime)        # ... and the kernel's: page faults
-    setup_faults = mpi.allreduce(u1.ru_minflt - u0.ru_minflt, op=_max())
+    user, system = u1.ru_utime - u0.ru_utime, u1.ru_stime - u0.ru_stime
     fresh_kb = _resident_kb() - base_kb
-    setup_fresh_kb = mpi.allreduce(fresh_kb, op=_max())
-    setup_touch = tmax(_touch_fresh(fresh_kb * 1024))
+    setup_figures = {
+        "setup_s": setup, "setup_cpu_s": tmax(user + system),
+        "setup_user_s": tmax(user),                     # the set-up's own work ...
+        "setup_sys_s": tmax(system),                    # ... and the kernel's: page faults
+        "setup_page_faults": mpi.allreduce(u1.ru_minflt - u0.ru_minflt, op=_max()),
+        "setup_fresh_mb": mpi.allreduce(fresh_kb, op=_max()) / 1024,
+        "setup_touch_s": tmax(_touch_fresh(fresh_kb * 1024)),
+        "fresh_memory_ns_per_byte": fresh_ns}
     if args.setup_only:
-        return {"plates": n * m, "ranks": comm.getSize(), "setup_s": setup,
-                "setup_cpu_s": setup_cpu, "setup_user_s": setup_user, "setup_sys_s": setup_sys,
-                "setup_page_faults": setup_faults, "setup_fresh_mb": setup_fresh_kb / 1024,
-                "setup_touch_s": setup_touch, "fresh_memory_ns_per_byte": fresh_ns}
+        return {"plates": n * m, "ranks": comm.getSize(), **setup_figures}
     x, v = model.initial_state()
     f = model.create_vec()
     model.residual(0.5, x, None, f)                 # warm-up (JIT)
@@ -180,12 +180,7 @@ def worker(args) -> dict:
             "partition": args.partition, "partitioner": model.dofmap.partitioner,
             "edge_cut": quality.edge_cut, "ghost_fraction": quality.ghost_fraction_max,
             "ghost_fraction_total": quality.ghost_fraction_total,
-            "setup_s": setup, "setup_cpu_s": setup_cpu, "setup_user_s": setup_user,
-            "setup_sys_s": setup_sys, "setup_page_faults": setup_faults,
-            "setup_fresh_mb": setup_fresh_kb / 1024,
-            "setup_touch_s": setup_touch,
-            "fresh_memory_ns_per_byte": fresh_ns,
-            "residual_s": residual, "jacobian_s": jacobian,
+            **setup_figures, "residual_s": residual, "jacobian_s": jacobian,
             "solve_s": lin / newton, "step_s": static_wall / newton, "static_s": static_wall,
             "newton_iterations": stats.newton_iterations, "ksp_iterations": ksp_its,
             "linear_solver": getattr(integ, "linear_solver", None),
