@@ -52,10 +52,11 @@ CROSS_SECTION = {"beam3d": (1, 2, 5), "beam2d": (1,), "plate": (2,)}
 """Voigt indices of the cross-section strain components per element family."""
 
 
-def cross_section_fractions(model, shapes: np.ndarray, x_full: np.ndarray) -> np.ndarray:
-    """Cross-section share of ∫|δε|² dV0 of each mode (serial, on the whole mesh)."""
+def cross_section_fractions(model, shapes: np.ndarray, x_full: np.ndarray,
+                            eq: np.ndarray) -> np.ndarray:
+    """Cross-section share of ∫|δε|² dV0 of each mode (serial, on the whole mesh; ``eq``:
+    :meth:`~ancf_petsc.assembly.dofmap.DofMap.global_eq`)."""
     dm = model.dofmap
-    eq = dm.partition.eq
     free = eq >= 0
     num = np.zeros(shapes.shape[1])
     den = np.zeros(shapes.shape[1])
@@ -90,7 +91,7 @@ def full_coordinates(model, x: PETSc.Vec) -> np.ndarray:
     """All coordinates (fixed ones at their prescribed values) on every rank."""
     sc, xa = PETSc.Scatter.toAll(x)
     sc.scatter(x, xa, addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-    eq = model.dofmap.partition.eq
+    eq = model.dofmap.global_eq()
     out = model.e_ref.copy()
     out[eq >= 0] = xa.getArray()[eq[eq >= 0]]
     return out
@@ -161,6 +162,7 @@ def modal_analysis(model, x: PETSc.Vec, n_modes: int = 10):
     if x.getSize() == 0:
         raise NoModes("every coordinate is clamped: there are no modes")
     x_full = full_coordinates(model, x)
+    eq = model.dofmap.global_eq()
     v = x.duplicate()
     v.set(0.0)
     K, J1 = model.create_mat(), model.create_mat()
@@ -188,7 +190,7 @@ def modal_analysis(model, x: PETSc.Vec, n_modes: int = 10):
     omega = np.sqrt(np.clip(w2, 0.0, None))
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = np.where(omega > 0, np.einsum("ik,ij,jk->k", phi, Cd, phi) / (2 * omega), 0.0)
-    cross = cross_section_fractions(model, phi, x_full)
+    cross = cross_section_fractions(model, phi, x_full, eq)
     return {"omega": omega, "frequency_hz": omega / (2 * np.pi), "damping_ratio": zeta,
             "cross_section_fraction": cross, "shapes": phi, "n_coordinates": n,
             "n_dof": Ks.shape[0], "n_constraints": 0 if N is None else n - N.shape[1]}

@@ -23,37 +23,83 @@ EV_JACOBIAN = PETSc.Log.Event("ANCF_Jacobian")
 
 @dataclass
 class Body:
-    """One meshed body: element family module, reference nodal coordinates, global nodes."""
+    """One meshed body: element family, its mesh generator and its global node numbers.
+
+    The mesh (:class:`~ancf_petsc.scene.meshing.Mesh`) generates the connectivity and
+    reference vectors of any element or node ids; the model's set-up asks only for its
+    rank's. :attr:`nodes_e0` and :attr:`conn` generate the whole mesh on each call.
+    """
 
     name: str
     element: object                 # element family module (e.g. elements.beam3d)
     material: dict | None           # the validated material (None for a rigid body)
-    nodes_e0: np.ndarray            # (n_nodes, vectors_per_node, vdim)
-    conn: np.ndarray                # (n_el, nodes_per_element), body-local node ids
     node_offset: int = 0            # global id of the body's first node
-    mesh: object = None             # scene.meshing.Mesh: geometry keywords, rule, extras
+    mesh: object = None             # scene.meshing.Mesh: generator, geometry, rule, extras
     table: dict = field(default_factory=dict)   # the validated [bodies.<name>] table
     rigid: bool = False             # a rigid body (one reference node)
 
     @property
     def n_nodes(self) -> int:
-        return self.nodes_e0.shape[0]
+        return self.mesh.n_nodes
+
+    @property
+    def n_elements(self) -> int:
+        return self.mesh.n_elements
+
+    @property
+    def nodes_e0(self) -> np.ndarray:
+        """(n_nodes, vectors_per_node, vdim) of the whole body, generated on each call."""
+        return self.mesh.nodes_e0
+
+    @property
+    def conn(self) -> np.ndarray:
+        """(n_el, nodes_per_element) body-local node ids of the whole body, generated."""
+        return self.mesh.conn
 
     def global_node(self, local: int) -> int:
         return self.node_offset + int(local)
+
+    def element_nodes(self, els) -> np.ndarray:
+        """Global node ids (k, nodes_per_element) of body elements ``els``."""
+        return self.mesh.element_nodes(els) + self.node_offset
+
+    def element_vectors(self, els) -> np.ndarray:
+        """Reference element vectors e0 of body elements ``els`` (the family's layout),
+        generated for those elements' nodes only."""
+        conn = self.mesh.element_nodes(els)
+        nodes, local = np.unique(conn, return_inverse=True)
+        return self.element.element_vectors(self.mesh.node_vectors(nodes),
+                                            local.reshape(conn.shape))
+
+
+def reference_vectors(bodies, nodes) -> np.ndarray:
+    """Reference node vectors e0 (k, vectors_per_node, vdim) of global ``nodes``, generated
+    by the bodies' meshes (no whole-mesh array: any rank can ask for any node)."""
+    nodes = np.asarray(nodes, dtype=np.int64).reshape(-1)
+    starts = np.array([b.node_offset for b in bodies], dtype=np.int64)
+    which = np.searchsorted(starts, nodes, side="right") - 1
+    shape = bodies[0].mesh.node_vectors(np.zeros(1, np.int64)).shape[1:]
+    out = np.empty((nodes.size,) + shape)
+    for k in np.unique(which):
+        sel = which == k
+        out[sel] = bodies[k].mesh.node_vectors(nodes[sel] - starts[k])
+    return out
 
 
 class Model:
     """Free-coordinate model distributed over ``dofmap.comm``."""
 
-    def __init__(self, dofmap, bodies, e_ref, terms, mass, probes=(), scene=None, v0=None,
-                 constraints=()):
+    def __init__(self, dofmap, bodies, e_ref_loc, terms, mass, probes=(), scene=None,
+                 v0_loc=None, constraints=()):
         self.dofmap = dofmap
         self.comm = dofmap.comm
         self.bodies = bodies
-        self.e_ref = e_ref                                  # all coordinates, reference
-        self.v0 = np.zeros_like(e_ref) if v0 is None else v0  # all coordinates, initial rates
-        self.e_fixed_loc = e_ref[dofmap.global_ldofs].copy()  # prescribed values (clamps)
+        # the rank's local coordinates (owned + ghost nodes, all their coordinates): the
+        # reference configuration and the initial rates; nothing over the whole mesh
+        self.e_ref_loc = np.asarray(e_ref_loc, dtype=np.float64)
+        self.v0_loc = np.zeros_like(self.e_ref_loc) if v0_loc is None else v0_loc
+        self.e_fixed_loc = self.e_ref_loc.copy()            # prescribed values (clamps)
+        self._e_ref = None                                  # a whole e_ref set by the user
         self.terms = list(terms)
         self.mass = mass
         self.probes = list(probes)
@@ -73,6 +119,39 @@ class Model:
         self._chunks = {}
         self.residual_calls = 0
         self.jacobian_calls = 0
+
+    # ------------------------------------------------------------------ whole-mesh views
+    @property
+    def e_ref(self) -> np.ndarray:
+        """All coordinates of the whole mesh at the reference configuration (n_nodes · dpn,),
+        generated by the meshes on each read (for whole-mesh consumers: joint constraints,
+        modal analysis; the set-up uses :attr:`e_ref_loc`). Assigning it replaces the
+        reference of the local coordinates too."""
+        if self._e_ref is not None:
+            return self._e_ref
+        n = self.dofmap.n_nodes
+        return reference_vectors(self.bodies, np.arange(n)).reshape(-1)
+
+    @e_ref.setter
+    def e_ref(self, value):
+        self._e_ref = np.asarray(value, dtype=np.float64)
+        self.e_ref_loc = self._e_ref[self.dofmap.global_ldofs].copy()
+
+    @property
+    def v0(self) -> np.ndarray:
+        """The initial rates of all coordinates of the whole mesh, on every rank (each owner
+        gives its nodes', one Allreduce). Assigning it sets the local rates. Collective."""
+        dm = self.dofmap
+        own = np.repeat(dm.partition.owned_mask(), dm.dofs_per_node)
+        mine = np.zeros(dm.n_nodes * dm.dofs_per_node)
+        mine[dm.global_ldofs[own]] = self.v0_loc[own]
+        out = np.empty_like(mine)
+        self.comm.tompi4py().Allreduce(mine, out)
+        return out
+
+    @v0.setter
+    def v0(self, value):
+        self.v0_loc = np.asarray(value, dtype=np.float64)[self.dofmap.global_ldofs].copy()
 
     # ------------------------------------------------------------------ vectors and matrices
     @property
@@ -103,12 +182,14 @@ class Model:
         δr = ω × (r − c) and δr_i = ω × r_i for every gradient r_i. Collective."""
         dm = self.dofmap
         vdim, dpn = dm.vdim, dm.dofs_per_node
+        mpi = self.comm.tompi4py()
         owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
         rows = dm.eq_loc[owned] - dm.rstart
-        gl = dm.global_ldofs[owned]
-        node, vec, comp = gl // dpn, (gl % dpn) // vdim, gl % vdim
-        e = self.e_ref.reshape(-1, dpn // vdim, vdim)
-        c = e[:, 0].mean(axis=0)
+        ld = np.flatnonzero(owned)
+        node, vec, comp = ld // dpn, (ld % dpn) // vdim, ld % vdim
+        e = self.e_ref_loc.reshape(-1, dpn // vdim, vdim)
+        mine = dm.partition.owned_mask()                 # the centroid of all nodes
+        c = mpi.allreduce(e[mine, 0].sum(axis=0)) / dm.n_nodes
         v = e[node, vec] - np.where(vec[:, None] == 0, c, 0.0)      # (n, vdim): r − c or r_i
         modes = [((vec == 0) & (comp == k)).astype(float) for k in range(vdim)]
         if vdim == 3:
@@ -120,7 +201,6 @@ class Model:
             modes.append(w[np.arange(len(v)), comp])
         V = np.zeros((dm.n_owned, len(modes)))
         V[rows] = np.stack(modes, axis=1)
-        mpi = self.comm.tompi4py()
         for _ in range(2):                      # orthonormal: V U Λ^(-1/2) from VᵀV = U Λ Uᵀ
             lam, U = np.linalg.eigh(mpi.allreduce(V.T @ V))
             keep = lam > 1e-12 * lam.max()                        # dependent modes dropped
@@ -138,8 +218,8 @@ class Model:
         dm = self.dofmap
         owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
         rows = dm.eq_loc[owned].astype(PETSc.IntType)
-        x.setValues(rows, self.e_ref[dm.global_ldofs[owned]])
-        v.setValues(rows, self.v0[dm.global_ldofs[owned]])
+        x.setValues(rows, self.e_ref_loc[owned])
+        v.setValues(rows, self.v0_loc[owned])
         x.assemble()
         v.assemble()
         return x, v
@@ -291,7 +371,8 @@ class Model:
         shape = (-1, dm.dofs_per_node // dm.vdim, dm.vdim)
         nodes = observed_nodes(self.probes)
         e = self._node_coordinates(x, nodes).reshape(shape)
-        e_ref = self.e_ref.reshape(-1, dm.dofs_per_node)[nodes].reshape(shape)
+        e_ref = (self._e_ref.reshape(-1, dm.dofs_per_node)[nodes] if self._e_ref is not None
+                 else reference_vectors(self.bodies, nodes)).reshape(shape)
         return probe_table(self.probes, nodes, e, e_ref)
 
     def _node_coordinates(self, x: PETSc.Vec, nodes: np.ndarray) -> np.ndarray:
@@ -301,7 +382,7 @@ class Model:
         dpn = dm.dofs_per_node
         dm.gather(x, self.e_fixed_loc, self.e_loc)
         out = np.zeros((len(nodes), dpn))
-        mine = np.flatnonzero(dm.partition.owner[nodes] == dm.partition.rank)
+        mine = np.flatnonzero(dm.owns(nodes))
         if mine.size:
             ln = dm.local_node_index(nodes[mine])
             for row, n in zip(mine, ln):
@@ -312,7 +393,8 @@ class Model:
 
     def field_cells(self) -> list[tuple[str, str, np.ndarray]]:
         """The cells of field output (:mod:`.io.fields`): (body, element family, global node
-        connectivity (n_el, nodes_per_element)) of every ANCF body, in body order."""
+        connectivity (n_el, nodes_per_element)) of every ANCF body, in body order: the whole
+        mesh's, generated for the rank that writes the topology."""
         return [(b.name, b.element.NAME, b.conn + b.node_offset)
                 for b in self.bodies if not b.rigid]
 
@@ -326,12 +408,13 @@ class Model:
         dm = self.dofmap
         dpn, vdim = dm.dofs_per_node, dm.vdim
         dm.gather(x, self.e_fixed_loc, self.e_loc)
-        owned = np.flatnonzero(dm.partition.owner[dm.local_nodes] == dm.partition.rank)
+        owned = np.flatnonzero(dm.partition.owned_mask())
         nodes = dm.local_nodes[owned]
         r = self.e_loc.reshape(-1, dpn)[owned, :vdim]
         internal = {t.block.name: t for t in self.terms if hasattr(t, "G") and t.kind == "internal"}
         cells, ids, offset = [], [], 0
-        for k, (name, _, conn) in enumerate(self.field_cells()):
+        for k, b in enumerate(b for b in self.bodies if not b.rigid):
+            name = b.name
             els = dm.partition.elements[k]          # this rank's cells (body element ids)
             term = internal[name]
             out = np.zeros((len(term.block), 2))
@@ -340,7 +423,7 @@ class Model:
                                term.wdet, out)
             cells.append(out)
             ids.append(offset + els)
-            offset += len(conn)
+            offset += b.n_elements
         parts = self.comm.tompi4py().gather((nodes, r, ids, cells), root=0)
         if parts is None:
             return None

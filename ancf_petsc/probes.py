@@ -205,21 +205,20 @@ def element_point(body, element: int, xi) -> ElementPoint:
     """The :class:`ElementPoint` of body-local ``element`` at ξ (a :class:`~ancf_petsc.model.
     Body` with its scene mesh in ``body.mesh``)."""
     family = body.element
-    if not 0 <= element < len(body.conn):
+    if not 0 <= element < body.n_elements:
         raise ValueError(f"element index {element} out of range (the body has "
-                         f"{len(body.conn)} elements)")
+                         f"{body.n_elements} elements)")
     if len(xi) != family.DIM or np.any(np.abs(np.asarray(xi, float)) > 1.0):
         raise ValueError(f"xi must have {family.DIM} coordinates in [-1, 1] (got {list(xi)})")
     geom = body.mesh.geometry(slice(element, element + 1))
     grads = family.shape_gradients(*_straight_point(family.NAME, xi, geom))
-    E0 = family.element_vectors(body.nodes_e0, body.conn[element:element + 1])[0]
+    E0 = body.element_vectors([element])[0]
     J0 = E0.T @ grads
     return ElementPoint(int(element), tuple(float(v) for v in xi), grads,
                         grads @ np.linalg.inv(J0))
 
 
-def make_probe(p: dict, body, e_ref: np.ndarray, dpn: int, vdim: int,
-               node: int | None = None) -> Probe:
+def make_probe(p: dict, body, vdim: int, node: int | None = None) -> Probe:
     """The model probe of a validated ``[[probes]]`` entry ``p`` on ``body`` (``node``: the
     body-local index of its ``node`` key, resolved by the scene layer). midpoint_deformation
     (paper Fig. 19) observes the body's first, middle (index elements / 2) and last node, with
@@ -232,13 +231,13 @@ def make_probe(p: dict, body, e_ref: np.ndarray, dpn: int, vdim: int,
     if q == "radial_displacement":
         extra.update(axis=p.get("axis"), center=p.get("center"))
     if q == "midpoint_deformation":
-        first, mid, last = (body.global_node(i) for i in (0, len(body.conn) // 2,
+        first, mid, last = (body.global_node(i) for i in (0, body.n_elements // 2,
                                                           body.n_nodes - 1))
-        a, b = (e_ref[g * dpn: g * dpn + vdim] for g in (first, last))
+        a, b = body.mesh.node_vectors([0, body.n_nodes - 1])[:, 0, :vdim]
         return Probe(p["name"], mid, q, vdim, nodes=(first, mid, last),
                      length=float(np.linalg.norm(b - a)))
     if p.get("element") is not None:
         point = element_point(body, p["element"], p["xi"])
-        nodes = tuple(body.global_node(n) for n in body.conn[p["element"]])
+        nodes = tuple(int(n) for n in body.element_nodes([p["element"]])[0])
         return Probe(p["name"], nodes[0], q, vdim, nodes=nodes, point=point, **extra)
     return Probe(p["name"], body.global_node(node), q, vdim, **extra)

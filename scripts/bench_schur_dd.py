@@ -110,7 +110,11 @@ def main() -> int:
     # ---- interface coordinates: local-form indices and global equations
     part = dm.partition
     flex = [bd for bd in m.bodies if not bd.rigid]
-    iface = interface_nodes([bd.conn + bd.node_offset for bd in flex], part.el_ranks, dm.n_nodes)
+    el_ranks = [np.zeros(bd.n_elements, np.int64) for bd in flex]   # every element's rank
+    for k, got in enumerate(dm.comm.tompi4py().allgather(part.elements)):
+        for r, els in zip(el_ranks, got):
+            r[els] = k
+    iface = interface_nodes([bd.conn + bd.node_offset for bd in flex], el_ranks, dm.n_nodes)
     node_of_ldof = np.repeat(dm.local_nodes, dm.dofs_per_node)
     on = iface[node_of_ldof] & (lf >= 0)
     order = np.argsort(lf[on])

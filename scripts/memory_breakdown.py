@@ -10,8 +10,9 @@ For each mesh (default 100 × 10, 200 × 50: 10³ and 10⁴ plates; 500 × 200 i
 one Jacobian evaluation (the first touch of its value arrays) — together what a static run
 holds before factorization, ``total`` — and after the mass matrix (assembled when first used:
 what a dynamic run adds, ``total_dynamic``), with the CPU time of ``build_model`` and the
-largest arrays the model holds, and the arrays every rank holds for the whole mesh
-(``whole_mesh_*``: the same on any number of ranks; ``mpirun -n 2`` prints rank 0's). The
+largest arrays the model holds, and the rank's mesh-description arrays
+(``mesh_description_*``, per plate and per node of the whole mesh: they fall ~1/N on N ranks;
+``mpirun -n 2`` prints rank 0's). The
 JIT code is compiled on a small mesh first (not per plate). The last line is JSON {plates: {"stages_kb_per_plate": {...}, "total_kb_per_plate",
 "total_dynamic_kb_per_plate", "build_model_cpu_s", "arrays_kb_per_plate": {...}}}.
 """
@@ -58,20 +59,17 @@ def arrays(obj, path, floor, out, depth=0, seen=None):
     return out
 
 
-def whole_mesh_bytes(model) -> dict:
-    """{name: bytes} of the arrays every rank holds for the *whole* mesh, whatever its share
-    (the mesh description is not distributed: docs/notes.md, *Distributed setup*)."""
+def mesh_description_bytes(model) -> dict:
+    """{name: bytes} of the mesh-description arrays this rank holds: the reference and initial
+    coordinates, equation numbers and owners of its local nodes and its element ids. The mesh
+    description is distributed (docs/notes.md, *Distributed setup*): these are sized by the
+    rank's share of the mesh, and the bodies hold no connectivity or node arrays (their
+    meshes generate what is asked)."""
     part = model.dofmap.partition
-    out = {"e_ref": model.e_ref.nbytes, "v0": model.v0.nbytes, "partition.eq": part.eq.nbytes,
-           "partition.owner": part.owner.nbytes,
-           "partition.el_ranks": sum(r.nbytes for r in part.el_ranks)}
-    for b in model.bodies:
-        out[f"{b.name}.nodes_e0"] = b.nodes_e0.nbytes
-        out[f"{b.name}.conn"] = b.conn.nbytes
-        extra = (b.mesh.extra or {}) if b.mesh is not None else {}
-        out[f"{b.name}.mesh_sizes"] = sum(v.nbytes for v in extra.values()
-                                          if isinstance(v, np.ndarray))
-    return out
+    return {"e_ref_loc": model.e_ref_loc.nbytes, "v0_loc": model.v0_loc.nbytes,
+            "partition.eq_loc": part.eq_loc.nbytes, "partition.owner_loc": part.owner_loc.nbytes,
+            "partition.local_nodes": part.local_nodes.nbytes,
+            "partition.elements": sum(e.nbytes for e in part.elements)}
 
 
 def measure(around: int, across: int) -> dict:
@@ -107,15 +105,16 @@ def measure(around: int, across: int) -> dict:
     model.mass.mat
     stage("mass_matrix")
     held = arrays(model, "model", 512 * plates, {})
-    whole = whole_mesh_bytes(model)
+    desc = mesh_description_bytes(model)
     for o in (x, v, f, J):
         o.destroy()
     return {"free_coordinates": model.dofmap.n_global, "stages_kb_per_plate": stages,
             "total_kb_per_plate": static, "total_dynamic_kb_per_plate": (last - r0) / plates,
             "build_model_cpu_s": cpu,
-            "whole_mesh_kb_per_plate": sum(whole.values()) / plates / 1024,
-            "whole_mesh_bytes_per_node": sum(whole.values()) / model.dofmap.n_nodes,
-            "whole_mesh_arrays_kb_per_plate": {k: b / plates / 1024 for k, b in whole.items()},
+            "mesh_description_kb_per_plate": sum(desc.values()) / plates / 1024,
+            "mesh_description_bytes_per_node": sum(desc.values()) / model.dofmap.n_nodes,
+            "mesh_description_kb_per_plate_by_array": {k: b / plates / 1024
+                                                       for k, b in desc.items()},
             "arrays_kb_per_plate": {k: b / plates / 1024 for k, b in held.items()}}
 
 
@@ -147,8 +146,8 @@ def main() -> int:
         print(f"  {'total (static)':24s} {r['total_kb_per_plate']:7.1f} KB per plate")
         print(f"  {'total with M (dynamic)':24s} {r['total_dynamic_kb_per_plate']:7.1f} KB per plate; arrays: "
               + ", ".join(f"{k} {kb:.1f}" for k, kb in r["arrays_kb_per_plate"].items()))
-        print(f"  {'whole mesh, every rank':24s} {r['whole_mesh_kb_per_plate']:7.2f} KB per plate "
-              f"({r['whole_mesh_bytes_per_node']:.0f} B per node)")
+        print(f"  {'mesh description, rank 0':24s} {r['mesh_description_kb_per_plate']:7.2f} KB per "
+              f"plate of the whole mesh ({r['mesh_description_bytes_per_node']:.0f} B per node)")
     if rank0:
         print(json.dumps(out))
     return 0

@@ -36,7 +36,7 @@ def natural(model, x):
     """All free coordinates in global coordinate order, on every rank (collective)."""
     sc, full = PETSc.Scatter.toAll(x)
     sc.scatter(x, full, PETSc.InsertMode.INSERT, PETSc.ScatterMode.FORWARD)
-    out = full.getArray(readonly=True)[model.dofmap.partition.eq].copy()
+    out = full.getArray(readonly=True)[model.dofmap.global_eq()].copy()
     sc.destroy()
     full.destroy()
     return out

@@ -77,7 +77,7 @@ class ConstraintSet:
         self.n, self.n_owned = dm.n_global, dm.n_owned
         self.rstart, self.rend = dm.rstart, dm.rend
         self.n_ranges = np.asarray(part.ranges, dtype=np.int64)
-        self.eq = np.asarray(part.eq, dtype=np.int64)
+        self.eq = dm.global_eq()                        # the whole mesh's (collective)
         self.e_ref = np.asarray(model.e_ref, dtype=np.float64)
         self.constraints = list(constraints)
         K = len(self.constraints)
@@ -87,8 +87,8 @@ class ConstraintSet:
                 raise ValueError(f"{c!r}: node outside the model")
         self.eqs = [self.eq[co] for co in self.coords]
         self.n_eq = np.array([c.n_eq for c in self.constraints], dtype=np.int64)
-        self.owners = np.array([int(part.owner[c.nodes[0]]) for c in self.constraints],
-                               dtype=np.int64)
+        self.owners = dm.owner_of(np.array([c.nodes[0] for c in self.constraints],
+                                           dtype=np.int64))
         order = np.argsort(self.owners, kind="stable")
         start = np.zeros(K, dtype=np.int64)
         r = 0

@@ -13,7 +13,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from ..elements.connectivity import node_vector_connectivity
-from .mesh_partition import partition_mesh
+from .mesh_partition import fixed_coordinates, partition_mesh
 from .pattern import MatrixPattern
 from .scatter import gather_free, scatter_add
 
@@ -44,9 +44,13 @@ class DofMap:
     Parameters
     ----------
     comm : PETSc communicator.
-    blocks : dict name -> global connectivity (n_elements, nodes_per_element).
+    blocks : dict name -> element block: an object with ``n_elements`` and
+        ``element_nodes(els)`` (global node ids; a scene mesh generates them) or a
+        connectivity array (n_elements, nodes_per_element). Each rank asks only for its
+        elements (:func:`.mesh_partition.partition_mesh`).
     n_nodes, dofs_per_node, vectors_per_node : nodal layout (node = vectors_per_node vectors).
-    fixed : boolean mask over all coordinates; True = eliminated (prescribed) coordinate.
+    fixed : the eliminated (prescribed) coordinates: their sorted global ids, or a boolean
+        mask over all coordinates.
     node_blocks : optional dict name -> global node groups (n_groups, nodes_per_group): blocks
         that are not elements but couple the coordinates of a few nodes (e.g. the mass M̄ of a
         rigid-body reference node, one group of one node). They take no part in the element
@@ -66,7 +70,8 @@ class DofMap:
         self.vdim = dofs_per_node // vectors_per_node
         self.n_nodes = n_nodes
         names = list(blocks)
-        part, self.partition_quality, self.partitioner = partition_mesh(
+        fixed = fixed_coordinates(fixed, n_nodes * dofs_per_node)
+        part, local_conn, self.partition_quality, self.partitioner = partition_mesh(
             comm, [blocks[n] for n in names], n_nodes, dofs_per_node, fixed, partition)
         self.partition, self.partition_method = part, partition
         self.rstart, self.rend = int(part.ranges[part.rank]), int(part.ranges[part.rank + 1])
@@ -75,7 +80,7 @@ class DofMap:
         dpn = dofs_per_node
         gdofs = (self.local_nodes[:, None] * dpn + np.arange(dpn)).ravel()
         self.global_ldofs = gdofs                       # global coordinate id of each local dof
-        self.eq_loc = part.eq[gdofs]                    # equation of each local dof (-1 fixed)
+        self.eq_loc = part.eq_loc                       # equation of each local dof (-1 fixed)
         free = self.eq_loc >= 0
         owned = free & (self.eq_loc >= self.rstart) & (self.eq_loc < self.rend)
         ghost_eq = np.unique(self.eq_loc[free & ~owned])
@@ -89,19 +94,19 @@ class DofMap:
         self.n_local_dofs = gdofs.size
         # block size of the matrices: the node vectors (vdim coordinates each) when every
         # node vector is either wholly free or wholly fixed (GAMG aggregates node vectors)
-        vec_fixed = np.asarray(fixed, dtype=bool).reshape(-1, self.vdim)
-        whole = bool(np.all(vec_fixed.all(axis=1) | ~vec_fixed.any(axis=1)))
+        _, per_vector = np.unique(fixed // self.vdim, return_counts=True)
+        whole = bool(np.all(per_vector == self.vdim))
         self.block_size = self.vdim if whole else 1
         self.blocks = {}
-        for n, els in zip(names, part.elements):
-            conn_l = np.searchsorted(self.local_nodes, np.asarray(blocks[n])[els])
+        for n, conn in zip(names, local_conn):
+            conn_l = np.searchsorted(self.local_nodes, conn)
             self.blocks[n] = ElementBlock(n, conn_l, dpn, vectors_per_node, self.eq_loc)
         self.node_block_names = []
         for n, groups in (node_blocks or {}).items():
             if n in self.blocks:
                 raise ValueError(f"node block {n!r} has the name of an element block")
             groups = np.asarray(groups, dtype=np.int64).reshape(len(groups), -1)
-            mine = groups[part.owner[groups[:, 0]] == part.rank] if groups.size else groups
+            mine = groups[self.owns(groups[:, 0])] if groups.size else groups
             conn_l = np.searchsorted(self.local_nodes, mine)
             if mine.size and not np.array_equal(self.local_nodes[np.minimum(
                     conn_l, self.local_nodes.size - 1)], mine):
@@ -121,6 +126,38 @@ class DofMap:
         v = PETSc.Vec().createGhost(self.ghosts, size=(self.n_owned, self.n_global), comm=self.comm)
         v.setUp()
         return v
+
+    def owns(self, global_nodes) -> np.ndarray:
+        """Whether this rank owns each of the global ``global_nodes`` (not collective: a node
+        not local here is another rank's)."""
+        nodes = np.asarray(global_nodes, dtype=np.int64)
+        ln = np.minimum(np.searchsorted(self.local_nodes, nodes), max(self.local_nodes.size - 1, 0))
+        if not self.local_nodes.size:
+            return np.zeros(nodes.shape, dtype=bool)
+        return (self.local_nodes[ln] == nodes) & (self.partition.owner_loc[ln] == self.partition.rank)
+
+    def owner_of(self, global_nodes) -> np.ndarray:
+        """Owner rank of each of the global ``global_nodes`` (the same on every rank: one
+        Allreduce of as many integers). Collective."""
+        from mpi4py import MPI
+
+        mine = np.where(self.owns(global_nodes), self.partition.rank, -1).astype(np.int64)
+        out = np.empty_like(mine)
+        self.comm.tompi4py().Allreduce(mine, out, op=MPI.MAX)
+        return out
+
+    def global_eq(self) -> np.ndarray:
+        """The equation number of every coordinate of the whole mesh (n_nodes · dofs_per_node,
+        −1 fixed) on every rank: for the few whole-mesh consumers (joint constraints, modal
+        analysis), not the set-up. Collective."""
+        from mpi4py import MPI
+
+        own = np.repeat(self.partition.owned_mask(), self.dofs_per_node)
+        mine = np.full(self.n_nodes * self.dofs_per_node, -1, dtype=np.int64)
+        mine[self.global_ldofs[own]] = self.eq_loc[own]
+        out = np.empty_like(mine)
+        self.comm.tompi4py().Allreduce(mine, out, op=MPI.MAX)
+        return out
 
     def local_node_index(self, global_nodes) -> np.ndarray:
         """Local indices of global node ids (which must be local to this rank)."""

@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from .partition import (Partition, PartitionQuality, build_partition, dual_graph, element_ranges,
-                        partition_quality)
+from .node_directory import LocalPartition, distributed_edge_cut, number_distributed
+from .partition import PartitionQuality, dual_graph, element_ranges
 
 PREFIX = "ancf_partition_"
 """Options prefix of the graph partitioner: ``-ancf_partition_mat_partitioning_type``."""
@@ -85,27 +85,82 @@ def graph_element_ranks(comm, graph: tuple[np.ndarray, np.ndarray]) -> np.ndarra
     return np.concatenate(comm.tompi4py().allgather(mine))
 
 
-def partition_mesh(comm, blocks: list[np.ndarray], n_nodes: int, dofs_per_node: int,
-                   fixed: np.ndarray, method: str = "blocks"
-                   ) -> tuple[Partition, PartitionQuality, str]:
-    """(this rank's :class:`.partition.Partition`, its quality, the partitioner's name) of
-    element ``blocks`` over ``comm`` by ``method`` (:data:`METHODS`). Collective."""
+class ConnectivityBlock:
+    """An element block given by its whole connectivity array (global node ids): small
+    meshes and tests. Scene bodies give a generator instead (:class:`~ancf_petsc.scene.
+    meshing.Mesh`), so that no rank holds the whole connectivity."""
+
+    def __init__(self, conn):
+        self.conn = np.asarray(conn, dtype=np.int64)
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.conn)
+
+    def element_nodes(self, els) -> np.ndarray:
+        return self.conn[np.asarray(els, dtype=np.int64)]
+
+
+def as_block(block):
+    """An element block object (``n_elements``, ``element_nodes(els)``) of ``block``, which
+    is one already or a connectivity array."""
+    return block if hasattr(block, "element_nodes") else ConnectivityBlock(block)
+
+
+def fixed_coordinates(fixed, n_coordinates: int) -> np.ndarray:
+    """Sorted global ids of the eliminated coordinates from a boolean mask over all
+    ``n_coordinates`` coordinates or from the ids themselves."""
+    fixed = np.asarray(fixed)
+    if fixed.dtype == bool:
+        if fixed.size != n_coordinates:
+            raise ValueError(f"the fixed mask has {fixed.size} entries, not one per coordinate "
+                             f"({n_coordinates})")
+        return np.flatnonzero(fixed).astype(np.int64)
+    return np.unique(fixed.astype(np.int64))
+
+
+def partition_mesh(comm, blocks: list, n_nodes: int, dofs_per_node: int, fixed,
+                   method: str = "blocks"
+                   ) -> tuple[LocalPartition, list[np.ndarray], PartitionQuality, str]:
+    """(this rank's :class:`.node_directory.LocalPartition`, its elements' connectivity rows
+    of every block (global node ids), the partition's quality, the partitioner's name) of
+    element ``blocks`` (objects with ``n_elements`` and ``element_nodes(els)``, or
+    connectivity arrays) over ``comm`` by ``method`` (:data:`METHODS`); ``fixed``: the
+    eliminated coordinates (:func:`fixed_coordinates`). Collective.
+
+    ``blocks``: each rank asks its blocks only for its contiguous ranges of elements, and
+    numbers the coordinates through the node directory (:mod:`.node_directory`): nothing of
+    the whole mesh is generated. ``graph``: the partitioner needs the dual graph of the whole
+    mesh, so every rank generates the whole connectivity once for it (and drops it after).
+    """
     if method not in METHODS:
         raise ValueError(f"partition method {method!r}: one of {', '.join(METHODS)}")
     size, rank = comm.getSize(), comm.getRank()
-    blocks = [np.asarray(c, dtype=np.int64) for c in blocks]
+    mpi = comm.tompi4py()
+    blocks = [as_block(b) for b in blocks]
+    fixed = fixed_coordinates(fixed, n_nodes * dofs_per_node)
     EV_PARTITION.begin()
-    graph = dual_graph(blocks)                      # 0.08 s at 10^5 plates
-    el_ranks, name = None, "contiguous"             # the blocks partition (and one rank)
+    name = "contiguous"                             # the blocks partition (and one rank)
     if method == "graph" and size > 1:
         name = partitioner_type()
-        flat = graph_element_ranks(comm, graph)
-        el_ranks = np.split(flat, np.cumsum([len(c) for c in blocks])[:-1])
-    part = build_partition(blocks, n_nodes, dofs_per_node, fixed, rank, size, el_ranks)
-    free = (~np.asarray(fixed, dtype=bool).reshape(n_nodes, dofs_per_node)).sum(axis=1)
-    quality = partition_quality(blocks, list(part.el_ranks), part.owner, free, size, graph)
+        whole = [b.element_nodes(np.arange(b.n_elements)) for b in blocks]
+        flat = graph_element_ranks(comm, dual_graph(whole))
+        del whole
+        ranks = np.split(flat, np.cumsum([b.n_elements for b in blocks])[:-1])
+        elements = [np.flatnonzero(r == rank) for r in ranks]
+    else:
+        offs = [element_ranges(b.n_elements, size) for b in blocks]
+        elements = [np.arange(o[rank], o[rank + 1], dtype=np.int64) for o in offs]
+    local_conn = [b.element_nodes(e) for b, e in zip(blocks, elements)]
+    part = number_distributed(mpi, local_conn, elements, n_nodes, dofs_per_node, fixed)
+    eq = part.eq_loc.reshape(-1, dofs_per_node)
+    ghost = int((eq[~part.owned_mask()] >= 0).sum())
+    cut, edges = distributed_edge_cut(mpi, local_conn, n_nodes)
+    quality = PartitionQuality(edge_cut=cut, edges=edges,
+                               ghost=np.array(mpi.allgather(ghost), dtype=np.int64),
+                               owned=np.diff(part.ranges).astype(np.int64))
     EV_PARTITION.end()
-    return part, quality, name
+    return part, local_conn, quality, name
 
 
 def partition_report(dofmap) -> dict:

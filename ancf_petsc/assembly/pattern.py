@@ -70,7 +70,7 @@ class MatrixPattern:
         big = np.iinfo(np.int64).max
         eq0 = np.where(nfree > 0, np.where(free, eq, big).min(axis=1), -1).astype(np.int64)
         self.free_rank = np.where(free, np.cumsum(free, axis=1) - 1, -1).astype(np.int32)
-        owned = dm.partition.owner[dm.local_nodes] == rank
+        owned = dm.partition.owned_mask()
         self.owned = owned
 
         pairs = node_pairs([b.conn for b in dm.blocks.values()], nfree)
@@ -79,7 +79,7 @@ class MatrixPattern:
         if size > 1:                      # rows of ghost nodes: their owners need the columns
             g = ~owned[a]
             ga = dm.local_nodes[a[g]]
-            dest = dm.partition.owner[ga]
+            dest = dm.partition.owner_loc[a[g]]
             order = np.argsort(dest, kind="stable")
             cut = np.searchsorted(dest[order], np.arange(size + 1))
             send = np.stack([ga, eq0[b[g]], nfree[b[g]]])[:, order]

@@ -18,7 +18,7 @@ width (the thickness, along z) and height (in the plane, along y).
 
 import numpy as np
 
-from .connectivity import gather_node_vectors, straight_lengths
+from .connectivity import StraightLine, gather_node_vectors, straight_lengths
 from .connectivity import node_vector_connectivity as _node_vector_connectivity
 from .quadrature import box_rule
 
@@ -75,18 +75,9 @@ def straight_mesh(length, n_elements, origin=(0.0, 0.0)):
 
     nodes_e0[k] = [r, r_x, r_y] with r_x = (1, 0), r_y = (0, 1).
     """
-    n_elements = int(n_elements)
-    if n_elements < 1:
-        raise ValueError("a mesh needs at least one element")
-    n_nodes = n_elements + 1
-    nodes = np.zeros((n_nodes, 3, 2))
-    nodes[:, 0, :] = np.asarray(origin, dtype=np.float64)
-    nodes[:, 0, 0] += np.linspace(0.0, float(length), n_nodes)
-    nodes[:, 1:, :] = np.eye(2)
-    conn = np.empty((n_elements, 2), dtype=np.int64)
-    conn[:, 0] = np.arange(n_elements)
-    conn[:, 1] = np.arange(1, n_nodes)
-    return nodes, conn
+    line = StraightLine(length, n_elements, origin)
+    return (line.node_vectors(np.arange(line.n_nodes)),
+            line.element_nodes(np.arange(line.n_elements)))
 
 
 def element_vectors(nodes_e0, conn):

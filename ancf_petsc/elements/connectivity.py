@@ -32,3 +32,38 @@ def straight_lengths(nodes_e0, conn):
     nodes_e0 = np.asarray(nodes_e0, dtype=np.float64)
     conn = np.asarray(conn, dtype=np.int64)
     return np.linalg.norm(nodes_e0[conn[:, 1], 0] - nodes_e0[conn[:, 0], 0], axis=1)
+
+
+class StraightLine:
+    """A straight two-node beam mesh along +x, generated for any node or element ids (each
+    MPI rank generates only what its elements need): ``n_elements`` equal elements from
+    ``origin``, node k at origin + x_k e_x (x_k = linspace(0, length)), gradients the unit
+    axes, element e = nodes (e, e + 1)."""
+
+    def __init__(self, length, n_elements, origin):
+        n_elements = int(n_elements)
+        if n_elements < 1:
+            raise ValueError("a mesh needs at least one element")
+        self.n_elements, self.n_nodes = n_elements, n_elements + 1
+        self.origin = np.asarray(origin, dtype=np.float64)
+        self.length = float(length)
+
+    def element_nodes(self, els) -> np.ndarray:
+        els = np.asarray(els, dtype=np.int64).reshape(-1)
+        return np.ascontiguousarray(np.stack([els, els + 1], axis=1))
+
+    def node_vectors(self, nodes) -> np.ndarray:
+        """e0 (k, dim + 1, dim): [r, r_x, r_y(, r_z)]."""
+        nodes = np.asarray(nodes, dtype=np.int64).reshape(-1)
+        dim = self.origin.size
+        out = np.zeros((nodes.size, dim + 1, dim))
+        out[:, 0, :] = self.origin
+        out[:, 0, 0] += np.linspace(0.0, self.length, self.n_nodes)[nodes]
+        out[:, 1:, :] = np.eye(dim)
+        return out
+
+    def element_lengths(self, els) -> np.ndarray:
+        """Lengths of elements ``els``: distance between their end-node positions."""
+        conn = self.element_nodes(els)
+        r0, r1 = (self.node_vectors(conn[:, k])[:, 0] for k in (0, 1))
+        return np.linalg.norm(r1 - r0, axis=1)

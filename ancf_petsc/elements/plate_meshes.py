@@ -19,7 +19,8 @@ import numpy as np
 
 from .quadrature import gauss_legendre
 
-__all__ = ["flat_rectangle", "cylinder", "tire", "tire_profile"]
+__all__ = ["PlateGrid", "flat_rectangle", "flat_rectangle_grid", "cylinder", "cylinder_grid",
+           "tire", "tire_grid", "tire_profile"]
 
 
 def _check_counts(*counts):
@@ -28,14 +29,49 @@ def _check_counts(*counts):
             raise ValueError(f"element counts must be positive integers, got {n}")
 
 
-def _grid_connectivity(nx, ny, periodic_x):
-    """conn (nx·ny, 4) of a structured grid; periodic_x closes the x direction (nx node columns)."""
-    nxn = nx if periodic_x else nx + 1
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-    i, j = i.reshape(-1), j.reshape(-1)
-    ip = (i + 1) % nxn
-    conn = np.stack([i + nxn * j, ip + nxn * j, ip + nxn * (j + 1), i + nxn * (j + 1)], axis=1)
-    return np.ascontiguousarray(conn, dtype=np.int64)
+class PlateGrid:
+    """A structured nx × ny plate mesh, generated for any node or element ids: nothing of
+    the whole mesh is stored, so each MPI rank generates only what its elements need
+    (:mod:`ancf_petsc.scene.meshing`).
+
+    Element (i, j) has index i + nx j, node (i, j) index i + n_x^nodes j (x fastest);
+    ``periodic_x`` closes the x direction (nx node columns, the last element shares the first
+    column). ``fields(i, j)`` gives the mid-surface position X_m and tangents ∂X_m/∂x, ∂X_m/∂y
+    (each (k, 3)) at node grid indices i, j; ``a``, ``b`` are the (uniform) element sizes.
+    """
+
+    def __init__(self, nx, ny, periodic_x, fields, a, b):
+        self.nx, self.ny, self.periodic_x = int(nx), int(ny), bool(periodic_x)
+        self.nx_nodes = self.nx if periodic_x else self.nx + 1
+        self.fields, self.a, self.b = fields, float(a), float(b)
+
+    @property
+    def n_nodes(self) -> int:
+        return self.nx_nodes * (self.ny + 1)
+
+    @property
+    def n_elements(self) -> int:
+        return self.nx * self.ny
+
+    def element_nodes(self, els) -> np.ndarray:
+        """conn rows (k, 4) int64 of elements ``els``: nodes (0,0), (a,0), (a,b), (0,b)."""
+        els = np.asarray(els, dtype=np.int64).reshape(-1)
+        i, j = els % self.nx, els // self.nx
+        n = self.nx_nodes
+        ip = (i + 1) % n
+        return np.ascontiguousarray(np.stack([i + n * j, ip + n * j, ip + n * (j + 1),
+                                              i + n * (j + 1)], axis=1), dtype=np.int64)
+
+    def node_vectors(self, nodes) -> np.ndarray:
+        """e0 (k, 4, 3) of nodes ``nodes``: [r, r_x, r_y, r_z] (module docstring)."""
+        nodes = np.asarray(nodes, dtype=np.int64).reshape(-1)
+        return _assemble_nodes(*self.fields(nodes % self.nx_nodes, nodes // self.nx_nodes))
+
+    def whole(self, thickness):
+        """(nodes_e0, conn, sizes, thickness) of the whole mesh (the generators' return)."""
+        conn = self.element_nodes(np.arange(self.n_elements))
+        return (self.node_vectors(np.arange(self.n_nodes)), conn,
+                _sizes(conn.shape[0], self.a, self.b), float(thickness))
 
 
 def _assemble_nodes(X, Xx, Xy):
@@ -53,22 +89,48 @@ def _sizes(ne, a, b):
     return sizes
 
 
+def _constant(i, v):
+    return np.broadcast_to(np.asarray(v, dtype=np.float64), (len(i), 3))
+
+
+def flat_rectangle_grid(Lx, Ly, nx, ny, origin=(0.0, 0.0, 0.0)) -> PlateGrid:
+    """The :class:`PlateGrid` of :func:`flat_rectangle`."""
+    _check_counts(nx, ny)
+    xs = np.linspace(0.0, float(Lx), nx + 1)
+    ys = np.linspace(0.0, float(Ly), ny + 1)
+    origin = np.asarray(origin, dtype=np.float64)
+
+    def fields(i, j):
+        X = np.zeros((len(i), 3))
+        X[:, 0], X[:, 1] = xs[i], ys[j]
+        return X + origin, _constant(i, [1.0, 0.0, 0.0]), _constant(i, [0.0, 1.0, 0.0])
+    return PlateGrid(nx, ny, False, fields, Lx / nx, Ly / ny)
+
+
 def flat_rectangle(Lx, Ly, nx, ny, thickness, origin=(0.0, 0.0, 0.0)):
     """Flat Lx × Ly plate in the global xy-plane (normal +z) with nx × ny elements.
 
     Parametric coordinates are the global x, y: r_x = (1,0,0), r_y = (0,1,0), r_z = (0,0,1).
     """
-    _check_counts(nx, ny)
-    xs = np.linspace(0.0, float(Lx), nx + 1)
-    ys = np.linspace(0.0, float(Ly), ny + 1)
-    X = np.zeros((ny + 1, nx + 1, 3))
-    X[..., 0] = xs[None, :]
-    X[..., 1] = ys[:, None]
-    X += np.asarray(origin, dtype=np.float64)
-    ones = np.ones((ny + 1, nx + 1, 1))
-    nodes = _assemble_nodes(X, ones * [1.0, 0.0, 0.0], ones * [0.0, 1.0, 0.0])
-    conn = _grid_connectivity(nx, ny, periodic_x=False)
-    return nodes, conn, _sizes(conn.shape[0], Lx / nx, Ly / ny), float(thickness)
+    return flat_rectangle_grid(Lx, Ly, nx, ny, origin).whole(thickness)
+
+
+def cylinder_grid(radius, length, n_circ, n_axial) -> PlateGrid:
+    """The :class:`PlateGrid` of :func:`cylinder`."""
+    _check_counts(n_circ, n_axial)
+    if n_circ < 3:
+        raise ValueError("a closed cylinder needs n_circ >= 3")
+    R, L = float(radius), float(length)
+    th = 2.0 * np.pi * np.arange(n_circ) / n_circ
+    ys = np.linspace(0.0, L, n_axial + 1)
+    cos, sin = np.cos(th), np.sin(th)
+
+    def fields(i, j):
+        c, s = cos[i], sin[i]
+        zero = np.zeros(len(i))
+        return (np.stack([R * c, R * s, ys[j]], axis=-1), np.stack([-s, c, zero], axis=-1),
+                _constant(i, [0.0, 0.0, 1.0]))
+    return PlateGrid(n_circ, n_axial, True, fields, 2.0 * np.pi * R / n_circ, L / n_axial)
 
 
 def cylinder(radius, length, n_circ, n_axial, thickness):
@@ -78,21 +140,7 @@ def cylinder(radius, length, n_circ, n_axial, thickness):
     shares the first column), y = axial coordinate. r_x = (−sin θ, cos θ, 0), r_y = (0, 0, 1),
     r_z = outward unit normal (cos θ, sin θ, 0); sizes a = 2πR/n_circ, b = L/n_axial.
     """
-    _check_counts(n_circ, n_axial)
-    if n_circ < 3:
-        raise ValueError("a closed cylinder needs n_circ >= 3")
-    R, L = float(radius), float(length)
-    th = 2.0 * np.pi * np.arange(n_circ) / n_circ
-    ys = np.linspace(0.0, L, n_axial + 1)
-    c, s = np.cos(th)[None, :], np.sin(th)[None, :]
-    shape = (n_axial + 1, n_circ)
-    X = np.stack(np.broadcast_arrays(R * c, R * s, ys[:, None]), axis=-1)
-    Xx = np.stack(np.broadcast_arrays(-s, c, np.zeros(shape)), axis=-1)
-    Xy = np.stack(np.broadcast_arrays(np.zeros(shape), np.zeros(shape), np.ones(shape)), axis=-1)
-    nodes = _assemble_nodes(X, Xx, Xy)
-    conn = _grid_connectivity(n_circ, n_axial, periodic_x=True)
-    sizes = _sizes(conn.shape[0], 2.0 * np.pi * R / n_circ, L / n_axial)
-    return nodes, conn, sizes, float(thickness)
+    return cylinder_grid(radius, length, n_circ, n_axial).whole(thickness)
 
 
 def tire_profile(section_width, outer_diameter, rim_diameter, bead_width=None):
@@ -133,6 +181,13 @@ def tire(section_width, outer_diameter, rim_diameter, n_circ, n_cross, thickness
     when n_cross is even: a node row on the crown) and width ≈ section_width (exact when a
     node row falls on ψ = ±π/2).
     """
+    return tire_grid(section_width, outer_diameter, rim_diameter, n_circ, n_cross,
+                     bead_width).whole(thickness)
+
+
+def tire_grid(section_width, outer_diameter, rim_diameter, n_circ, n_cross,
+              bead_width=None) -> PlateGrid:
+    """The :class:`PlateGrid` of :func:`tire`."""
     _check_counts(n_circ, n_cross)
     if n_circ < 3:
         raise ValueError("a closed tire needs n_circ >= 3")
@@ -150,14 +205,15 @@ def tire(section_width, outer_diameter, rim_diameter, n_circ, n_cross, thickness
     psi = np.linspace(-pb, pb, n_cross + 1)
     rho, w = rc + ar * np.cos(psi), aw * np.sin(psi)
     drho, dw = -ar * np.sin(psi), aw * np.cos(psi)
-    cp, sp = np.cos(phi)[None, :, None], np.sin(phi)[None, :, None]
-    e_rho = np.concatenate(np.broadcast_arrays(cp, 0.0 * cp, -sp), axis=-1)    # (1, nc, 3)
-    e_phi = np.concatenate(np.broadcast_arrays(-sp, 0.0 * cp, -cp), axis=-1)
+    cos, sin = np.cos(phi), np.sin(phi)
     e_y = np.array([0.0, 1.0, 0.0])
-    X = rho[:, None, None] * e_rho + w[:, None, None] * e_y
-    Xx = (rho / Rbar)[:, None, None] * e_phi
-    Xy = (drho[:, None, None] * e_rho + dw[:, None, None] * e_y) / c
-    nodes = _assemble_nodes(X, Xx, Xy)
-    conn = _grid_connectivity(n_circ, n_cross, periodic_x=True)
-    return (nodes, conn, _sizes(conn.shape[0], 2.0 * np.pi * Rbar / n_circ, Ls / n_cross),
-            float(thickness))
+
+    def fields(i, j):
+        cp, sp = cos[i][:, None], sin[i][:, None]
+        e_rho = np.concatenate([cp, 0.0 * cp, -sp], axis=-1)
+        e_phi = np.concatenate([-sp, 0.0 * cp, -cp], axis=-1)
+        X = rho[j][:, None] * e_rho + w[j][:, None] * e_y
+        Xx = (rho / Rbar)[j][:, None] * e_phi
+        Xy = (drho[j][:, None] * e_rho + dw[j][:, None] * e_y) / c
+        return X, Xx, Xy
+    return PlateGrid(n_circ, n_cross, True, fields, 2.0 * np.pi * Rbar / n_circ, Ls / n_cross)

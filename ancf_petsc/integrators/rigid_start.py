@@ -125,7 +125,7 @@ class RigidStart:
         F = rigid_basis(x, (vec == 0).astype(float), axis, vdim)
         eq, g = dm.eq_loc, self.groups[node]
         owned = (eq >= dm.rstart) & (eq < dm.rend)
-        mine = dm.partition.owner[dm.local_nodes[node]] == dm.partition.rank
+        mine = dm.partition.owned_mask()[node]
         out = []
         for grp in range(self.n_groups):
             sel = g == grp

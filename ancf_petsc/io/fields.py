@@ -95,9 +95,9 @@ class FieldRecorder:
         self.calls = 0
         self.snapshots = 0
         self._last = None                   # (t, copy of x) of a state not taken
-        cells = model.field_cells()
-        self.n_cells = sum(len(c) for *_, c in cells)
+        self.n_cells = sum(b.n_elements for b in model.bodies if not b.rigid)
         if stream is not None:
+            cells = model.field_cells()             # the whole topology, on the writer only
             kind, topo = topology(cells)
             bounds, first = {}, 0
             for name, _, conn in cells:

@@ -21,7 +21,7 @@ class PointForce(NodalForce):
     def __init__(self, name, dofmap, node, force, ramp="constant", t0=None, vector=0):
         self.force = np.asarray(force, dtype=float)
         self.ramp, self.t0 = ramp, t0
-        self.active = dofmap.partition.owner[node] == dofmap.partition.rank
+        self.active = bool(dofmap.owns([node])[0])
         ldofs = np.zeros(0, dtype=np.int64)
         if self.active:
             ln = dofmap.local_node_index([node])[0]

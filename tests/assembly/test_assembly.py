@@ -108,7 +108,7 @@ def test_one_and_two_rank_assembly_agree_with_serial_numbering():
     m.residual(0.0, x, None, f)
     # map back to coordinate ids to compare with a serial evaluation in the same process
     full = global_array(f)
-    eq = m.dofmap.partition.eq
+    eq = m.dofmap.global_eq()
     by_coord = np.zeros(eq.size)
     by_coord[eq >= 0] = full[eq[eq >= 0]]
     ser = build_model(parse_scene(SCENE.format(clamp=CLAMP)), PETSc.COMM_SELF)
@@ -117,7 +117,7 @@ def test_one_and_two_rank_assembly_agree_with_serial_numbering():
     d_full = global_array(x) - global_array(m.initial_state()[0])
     d_coord = np.zeros(eq.size)
     d_coord[eq >= 0] = d_full[eq[eq >= 0]]
-    eqs = ser.dofmap.partition.eq
+    eqs = ser.dofmap.global_eq()
     xs.setValues(eqs[eqs >= 0].astype(PETSc.IntType), xs.getArray() + d_coord[eqs >= 0][np.argsort(eqs[eqs >= 0])] * 0
                  + d_coord[eqs >= 0][np.argsort(np.argsort(eqs[eqs >= 0]))] * 0)
     xs.assemble()

@@ -9,7 +9,7 @@ from petsc4py import PETSc
 from ancf_petsc.assembly.dofmap import DofMap
 from ancf_petsc.assembly.mesh_partition import (PREFIX, graph_element_ranks, partition_mesh,
                                                 partition_report)
-from ancf_petsc.assembly.partition import dual_graph
+from ancf_petsc.assembly.partition import build_partition, dual_graph, partition_quality
 from ancf_petsc.elements import plate_meshes
 from conftest import NO_PTSCOTCH, has_ptscotch
 
@@ -62,10 +62,10 @@ def test_graph_partition_assigns_every_element_once():
     size = comm.getSize()
     blocks, n_nodes = tire_and_beam()
     fixed = np.zeros(n_nodes * 12, bool)
-    part, quality, name = partition_mesh(comm, blocks, n_nodes, 12, fixed, "graph")
+    part, _, quality, name = partition_mesh(comm, blocks, n_nodes, 12, fixed, "graph")
     for conn, got in zip(blocks, all_elements(part)):
         assert sorted(got) == list(range(len(conn)))
-    counts = np.bincount(np.concatenate(part.el_ranks), minlength=size)
+    counts = np.array(comm.tompi4py().allgather(sum(len(e) for e in part.elements)))
     assert counts.max() <= 1.1 * counts.sum() / size            # balanced (PT-Scotch: 1%)
     assert name == ("ptscotch" if size > 1 else "contiguous")
     if size == 1:
@@ -96,6 +96,52 @@ def test_reported_ghosts_are_the_dofmaps(method):
     else:
         assert 0 < rep["edge_cut"] < q.edges
         assert rep["ghost_fraction_max"] >= rep["ghost_fraction_total"] > 0.0
+
+
+@pytest.mark.parametrize("method", ["blocks", "graph"])
+def test_distributed_numbering_is_the_serial_reference(method):
+    """The node directory's owners, equation numbers and local nodes (each rank knowing only
+    its elements) are those of the pure-numpy reference build_partition on the whole mesh,
+    and the distributed edge cut and ghosts are partition_quality's."""
+    if method == "graph" and not has_ptscotch():
+        pytest.skip(NO_PTSCOTCH)
+    comm = PETSc.COMM_WORLD
+    rank, size = comm.getRank(), comm.getSize()
+    blocks, n_nodes = tire_and_beam()
+    fixed = np.zeros((n_nodes, 12), bool)
+    fixed[:24, :3] = True                                     # a bead row's positions
+    fixed[n_nodes - 1] = True                                 # the last node: no free coordinate
+    part, local_conn, quality, _ = partition_mesh(comm, blocks, n_nodes, 12, fixed.ravel(),
+                                                  method)
+    ranks = [np.zeros(len(c), np.int64) for c in blocks]      # every element's rank
+    for k, got in enumerate(comm.tompi4py().allgather(part.elements)):
+        for r, els in zip(ranks, got):
+            r[els] = k
+    ref = build_partition(blocks, n_nodes, 12, fixed.ravel(), rank, size, ranks)
+    assert np.array_equal(part.local_nodes, ref.local_nodes)
+    assert np.array_equal(part.ranges, ref.ranges)
+    assert np.array_equal(part.owner_loc, ref.owner[part.local_nodes])
+    gd = (part.local_nodes[:, None] * 12 + np.arange(12)).ravel()
+    assert np.array_equal(part.eq_loc, ref.eq[gd])
+    for conn, mine, els in zip(blocks, local_conn, part.elements):
+        assert np.array_equal(mine, conn[els])
+    rq = partition_quality(blocks, ranks, ref.owner, (~fixed).sum(axis=1), size,
+                           dual_graph(blocks))
+    assert (quality.edge_cut, quality.edges) == (rq.edge_cut, rq.edges)
+    assert np.array_equal(quality.ghost, rq.ghost) and np.array_equal(quality.owned, rq.owned)
+
+
+def test_nodes_touched_by_no_element_go_to_rank_0():
+    """A node no element touches (a reference node) is rank 0's, numbered after its
+    elements' nodes in id order, as in the serial reference."""
+    comm = PETSc.COMM_WORLD
+    conn = np.stack([np.arange(6), np.arange(1, 7)], axis=1)     # nodes 0..6; node 7 alone
+    part, _, _, _ = partition_mesh(comm, [conn], 8, 2, np.zeros(0, np.int64))
+    ref = build_partition([conn], 8, 2, np.zeros(16, bool), comm.getRank(), comm.getSize())
+    assert np.array_equal(part.local_nodes, ref.local_nodes)
+    assert (7 in part.local_nodes) == (comm.getRank() == 0)
+    gd = (part.local_nodes[:, None] * 2 + np.arange(2)).ravel()
+    assert np.array_equal(part.eq_loc, ref.eq[gd])
 
 
 def test_unknown_partition_method_is_refused():

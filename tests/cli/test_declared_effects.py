@@ -83,7 +83,7 @@ def test_generalized_force_on_a_gradient_coordinate():
     m.residual(5.0, x, None, f)        # ramp complete: full force, no elastic force at reference
     dm = m.dofmap
     owned = (dm.eq_loc >= dm.rstart) & (dm.eq_loc < dm.rend)
-    vals = np.zeros(dm.partition.eq.size)
+    vals = np.zeros(dm.n_nodes * dm.dofs_per_node)
     vals[dm.global_ldofs[owned]] = f.getArray()[dm.eq_loc[owned] - dm.rstart]
     vals = PETSc.COMM_WORLD.tompi4py().allreduce(vals)
     tip = 10 * dm.dofs_per_node

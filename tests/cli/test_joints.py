@@ -60,7 +60,7 @@ def test_rigid_model_mass_constraints_and_gravity():
     assert [c.name for c in model.constraints] == ["orthonormality"] * 3 + [
         "pin", "crank", "spherical", "spherical", "prismatic"]
     assert sum(c.n_eq for c in model.constraints) == model.dofmap.n_global == 18
-    eq = model.dofmap.partition.eq
+    eq = model.dofmap.global_eq()
     # translation at (1, 0): T = ½ Σm; rotation of the crank about its origin at ω = 1:
     # T = ½ (I_c + m |u_c|²)
     v0 = np.zeros(18)

@@ -234,9 +234,10 @@ def test_run_options_yield_to_the_command_line():
     assert not opts.hasName("ancf_mat_mumps_icntl_7")
 
 
-def test_whole_mesh_arrays_are_the_same_on_every_rank_count():
-    """scripts/memory_breakdown.py's ``whole_mesh_bytes``: the arrays every rank holds for the
-    whole 24 x 4 tire (120 nodes, 96 plates), sized by the whole mesh on any number of ranks
+def test_mesh_description_per_rank_falls_with_the_ranks():
+    """scripts/memory_breakdown.py's ``mesh_description_bytes`` on the 24 x 4 tire (120 nodes,
+    96 plates): the arrays are those of the rank's local nodes and elements (one rank: the
+    whole mesh, 8 + 3 · 96 + 8 + 8 B per node and 8 B per plate; two ranks: each about half)
     (docs/notes.md, *Distributed setup*)."""
     import importlib.util
 
@@ -247,15 +248,18 @@ def test_whole_mesh_arrays_are_the_same_on_every_rank_count():
     mb = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mb)
     m = model_of("tire_large.toml", "bodies.tire.divisions=[24,4]")
-    got = mb.whole_mesh_bytes(m)
-    nodes, plates = 24 * 5, 96
-    assert m.dofmap.n_nodes == nodes
-    per_node = {"e_ref": 96, "v0": 96, "partition.eq": 96, "partition.owner": 8,
-                "tire.nodes_e0": 96}
-    per_plate = {"partition.el_ranks": 8, "tire.conn": 32, "tire.mesh_sizes": 16}
-    want = {k: b * nodes for k, b in per_node.items()} | {k: b * plates
-                                                           for k, b in per_plate.items()}
-    assert got == want
+    got = mb.mesh_description_bytes(m)
+    dm = m.dofmap
+    n_loc, n_el = dm.local_nodes.size, len(dm.partition.elements[0])
+    assert got == {"e_ref_loc": 96 * n_loc, "v0_loc": 96 * n_loc, "partition.eq_loc": 96 * n_loc,
+                   "partition.owner_loc": 8 * n_loc, "partition.local_nodes": 8 * n_loc,
+                   "partition.elements": 8 * n_el}
+    whole = (96 * 3 + 16) * 120 + 8 * 96
+    total = sum(got.values())
+    if world().size == 1:
+        assert total == whole
+    else:                   # a half of the ring of elements, with one ghost node ring
+        assert total <= 0.6 * whole
 
 
 @pytest.mark.skipif(world().size > 1, reason="spawns its own mpirun")

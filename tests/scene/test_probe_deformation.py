@@ -99,7 +99,7 @@ def test_nodes_of_the_probe_are_spread_over_the_ranks():
     probe = model.probes[1]
     assert probe.nodes == (0, 4, 8) and probe.node == 4 and probe.length == pytest.approx(L)
     assert probe.columns == ("transverse", "axial") and model.probes[0].columns == ("x", "y")
-    owners = set(model.dofmap.partition.owner[list(probe.nodes)].tolist())
+    owners = set(model.dofmap.owner_of(list(probe.nodes)).tolist())
     assert len(owners) == min(world().size, 2)
 
 
