@@ -20,8 +20,9 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from .node_directory import LocalPartition, distributed_edge_cut, number_distributed
-from .partition import PartitionQuality, dual_graph, element_ranges
+from .node_directory import (LocalPartition, distributed_dual_graph, distributed_edge_cut,
+                             exchange, number_distributed)
+from .partition import PartitionQuality, element_ranges
 
 PREFIX = "ancf_partition_"
 """Options prefix of the graph partitioner: ``-ancf_partition_mat_partitioning_type``."""
@@ -59,18 +60,14 @@ def partitioner_problem() -> str | None:
             f"with -{PREFIX}mat_partitioning_type, or [parallel] partition = \"blocks\"")
 
 
-def graph_element_ranks(comm, graph: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """The rank of every vertex of the dual ``graph`` (CSR, on every rank) given by the
-    ``MatPartitioning`` of the options, on every rank. Collective."""
-    xadj, adjncy = graph
-    n = xadj.size - 1
-    size, rank = comm.getSize(), comm.getRank()
-    off = element_ranges(n, size)
-    lo, hi = int(off[rank]), int(off[rank + 1])
-    ia = (xadj[lo: hi + 1] - xadj[lo]).astype(PETSc.IntType)
-    ja = adjncy[xadj[lo]: xadj[hi]].astype(PETSc.IntType)
-    adj = PETSc.Mat().createAIJ(size=((hi - lo, n), (hi - lo, n)),
-                                csr=(ia, ja, np.ones(ja.size)), comm=comm)
+def graph_parts(comm, xadj: np.ndarray, adjncy: np.ndarray, n: int) -> np.ndarray:
+    """The part (rank) of each of this rank's vertices of a distributed graph of ``n``
+    vertices (CSR rows ``xadj``, ``adjncy`` of the rank's contiguous vertex range) given by
+    the ``MatPartitioning`` of the options. Collective."""
+    m = xadj.size - 1
+    adj = PETSc.Mat().createAIJ(size=((m, n), (m, n)),
+                                csr=(xadj.astype(PETSc.IntType), adjncy.astype(PETSc.IntType),
+                                     np.ones(adjncy.size)), comm=comm)
     adj.convert(PETSc.Mat.Type.MPIADJ)              # in place (petsc4py: MAT_INPLACE_MATRIX)
     part = PETSc.MatPartitioning().create(comm)
     part.setOptionsPrefix(PREFIX)
@@ -82,7 +79,21 @@ def graph_element_ranks(comm, graph: tuple[np.ndarray, np.ndarray]) -> np.ndarra
     mine = parts.getIndices().astype(np.int64)
     for o in (parts, part, adj):
         o.destroy()
-    return np.concatenate(comm.tompi4py().allgather(mine))
+    return mine
+
+
+def graph_elements(comm, blocks: list, n_nodes: int) -> list[np.ndarray]:
+    """This rank's elements of every block (sorted body element ids) by the graph partition
+    of the options: the distributed dual graph (:func:`.node_directory.
+    distributed_dual_graph`: each rank generates a contiguous range of elements), its
+    ``MatPartitioning``, and every vertex sent to the rank of its part. Collective."""
+    mpi = comm.tompi4py()
+    xadj, adjncy, lo, n = distributed_dual_graph(mpi, blocks, n_nodes)
+    parts = graph_parts(comm, xadj, adjncy, n)
+    got, _ = exchange(mpi, parts, (lo + np.arange(parts.size, dtype=np.int64))[None, :])
+    verts = np.sort(np.concatenate([g[0] for g in got])) if got else np.zeros(0, np.int64)
+    starts = np.concatenate([[0], np.cumsum([b.n_elements for b in blocks])]).astype(np.int64)
+    return [verts[(verts >= s) & (verts < e)] - s for s, e in zip(starts[:-1], starts[1:])]
 
 
 class ConnectivityBlock:
@@ -128,10 +139,10 @@ def partition_mesh(comm, blocks: list, n_nodes: int, dofs_per_node: int, fixed,
     connectivity arrays) over ``comm`` by ``method`` (:data:`METHODS`); ``fixed``: the
     eliminated coordinates (:func:`fixed_coordinates`). Collective.
 
-    ``blocks``: each rank asks its blocks only for its contiguous ranges of elements, and
-    numbers the coordinates through the node directory (:mod:`.node_directory`): nothing of
-    the whole mesh is generated. ``graph``: the partitioner needs the dual graph of the whole
-    mesh, so every rank generates the whole connectivity once for it (and drops it after).
+    Each rank asks its blocks only for its elements, and numbers the coordinates through the
+    node directory (:mod:`.node_directory`): nothing of the whole mesh is generated. ``graph``
+    also generates, before, the contiguous range of elements whose dual-graph rows the rank
+    gives the partitioner (:func:`graph_elements`).
     """
     if method not in METHODS:
         raise ValueError(f"partition method {method!r}: one of {', '.join(METHODS)}")
@@ -143,11 +154,7 @@ def partition_mesh(comm, blocks: list, n_nodes: int, dofs_per_node: int, fixed,
     name = "contiguous"                             # the blocks partition (and one rank)
     if method == "graph" and size > 1:
         name = partitioner_type()
-        whole = [b.element_nodes(np.arange(b.n_elements)) for b in blocks]
-        flat = graph_element_ranks(comm, dual_graph(whole))
-        del whole
-        ranks = np.split(flat, np.cumsum([b.n_elements for b in blocks])[:-1])
-        elements = [np.flatnonzero(r == rank) for r in ranks]
+        elements = graph_elements(comm, blocks, n_nodes)
     else:
         offs = [element_ranges(b.n_elements, size) for b in blocks]
         elements = [np.arange(o[rank], o[rank + 1], dtype=np.int64) for o in offs]

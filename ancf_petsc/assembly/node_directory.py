@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .partition import element_ranges
+
 INT64 = np.int64
 
 
@@ -176,3 +178,47 @@ def distributed_edge_cut(mpi, local_conn: list[np.ndarray], n_nodes: int) -> tup
     same = int((per_rank * (per_rank - 1) // 2).sum())
     total = mpi.allreduce(np.array([pairs - same, pairs], dtype=INT64))
     return int(total[0]), int(total[1])
+
+
+def distributed_dual_graph(mpi, blocks, n_nodes: int) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """This rank's rows of the element dual graph of all ``blocks`` (element block objects,
+    global node ids), the vertices numbered block after block: (xadj, adjncy, first vertex,
+    vertex count). Rank r holds the contiguous vertex range of :func:`.partition.
+    element_ranges` and generates only those elements; two elements are adjacent when they
+    share a facet (:func:`facet_keys`), found at the facet's home rank. Collective."""
+    rank, size = mpi.Get_rank(), mpi.Get_size()
+    counts = [b.n_elements for b in blocks]
+    starts = np.concatenate([[0], np.cumsum(counts)]).astype(INT64)
+    n = int(starts[-1])
+    off = element_ranges(n, size)
+    lo, hi = int(off[rank]), int(off[rank + 1])
+    keys, verts = [], []
+    for b, s in zip(blocks, starts):
+        a, z = max(lo, s), min(hi, s + b.n_elements)
+        if a < z:
+            k = facet_keys(b.element_nodes(np.arange(a - s, z - s)), n_nodes)
+            keys.append(k.ravel())
+            verts.append(np.repeat(np.arange(a, z, dtype=INT64), k.shape[1]))
+    keys = np.concatenate(keys) if keys else np.zeros(0, INT64)
+    verts = np.concatenate(verts) if verts else np.zeros(0, INT64)
+    got, _ = exchange(mpi, keys % size, np.stack([keys, verts]))
+    kv = np.concatenate(got, axis=1) if got else np.zeros((2, 0), INT64)
+    order = np.lexsort((kv[1], kv[0]))
+    k, v = kv[0, order], kv[1, order]
+    first = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    mult = np.diff(np.r_[first, k.size])
+    src, dst = [], []
+    for m in np.unique(mult[mult > 1]):
+        group = v[first[mult == m][:, None] + np.arange(m)]       # (g, m)
+        i, j = np.triu_indices(m, 1)
+        src += [group[:, i].ravel(), group[:, j].ravel()]
+        dst += [group[:, j].ravel(), group[:, i].ravel()]
+    src = np.concatenate(src) if src else np.zeros(0, INT64)
+    dst = np.concatenate(dst) if dst else np.zeros(0, INT64)
+    owner = np.searchsorted(off, src, side="right") - 1
+    got, _ = exchange(mpi, owner, np.stack([src, dst]))
+    e = np.concatenate(got, axis=1) if got else np.zeros((2, 0), INT64)
+    e = np.unique(e[0] * n + e[1])                                   # sorted, no duplicates
+    rows, cols = e // n - lo, e % n
+    xadj = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=hi - lo))]).astype(INT64)
+    return xadj, cols.astype(INT64), lo, n

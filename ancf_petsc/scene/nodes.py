@@ -23,23 +23,29 @@ def node_grid(body: dict) -> tuple[int, int]:
     return (n1 + 1, n2 + 1) if body["mesh"] == "rectangle" else (n1, n2 + 1)
 
 
-def node_sets(body: dict) -> dict[str, np.ndarray]:
-    """Named node sets of a body's mesh (for clamps, loads and initial velocities)."""
+def node_set(body: dict, name: str) -> np.ndarray:
+    """The node indices of the named node set of a body's mesh (for clamps, loads and initial
+    velocities), computed from the node grid alone: only that set's indices are made."""
     n = NODE_COUNT[body["element"]](body)
-    sets = {"all": np.arange(n)}
-    if body["element"] != "plate":
-        return sets
+    if name == "all":
+        return np.arange(n)
     nx, ny = node_grid(body)
-    idx = np.arange(n).reshape(ny, nx)
-    names = {"rectangle": ("y0", "y1"), "cylinder": ("end0", "end1"), "tire": ("bead0", "bead1")}
-    a, b = names[body["mesh"]]
-    sets[a], sets[b] = idx[0], idx[-1]
-    sets[{"rectangle": "edges_y", "cylinder": "ends", "tire": "beads"}[body["mesh"]]] = \
-        np.concatenate([idx[0], idx[-1]])
-    if body["mesh"] == "rectangle":
-        sets["x0"], sets["x1"] = idx[:, 0], idx[:, -1]
-        sets["boundary"] = np.unique(np.concatenate([idx[0], idx[-1], idx[:, 0], idx[:, -1]]))
-    return sets
+    row0, row1 = np.arange(nx), (ny - 1) * nx + np.arange(nx)
+    col0, col1 = np.arange(ny) * nx, np.arange(ny) * nx + nx - 1
+    sets = {"y0": lambda: row0, "y1": lambda: row1, "end0": lambda: row0, "end1": lambda: row1,
+            "bead0": lambda: row0, "bead1": lambda: row1,
+            "edges_y": lambda: np.concatenate([row0, row1]),
+            "ends": lambda: np.concatenate([row0, row1]),
+            "beads": lambda: np.concatenate([row0, row1]),
+            "x0": lambda: col0, "x1": lambda: col1,
+            "boundary": lambda: np.unique(np.concatenate([row0, row1, col0, col1]))}
+    return sets[name]()
+
+
+def node_sets(body: dict) -> dict[str, np.ndarray]:
+    """Every named node set of a body's mesh (:func:`node_set`)."""
+    return {name: node_set(body, name) for name in set_names(body)}
+
 
 ELEMENT_DIM = {"beam3d": 3, "beam2d": 2, "plate": 3}
 """Spatial dimension of each element family; all bodies of a scene share it."""
@@ -98,7 +104,7 @@ def resolve_nodes(body: dict, node, key: str = "node", allow_sets: bool = False)
     """Node indices of a single-node reference or, where allowed, of a named node set."""
     check_node(body, node, key, allow_sets)
     if isinstance(node, str) and node not in ("first", "last"):
-        return node_sets(body)[node]
+        return node_set(body, node)
     return np.array([resolve_node(body, node, key)])
 
 

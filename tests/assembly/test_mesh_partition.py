@@ -7,9 +7,11 @@ import pytest
 from petsc4py import PETSc
 
 from ancf_petsc.assembly.dofmap import DofMap
-from ancf_petsc.assembly.mesh_partition import (PREFIX, graph_element_ranks, partition_mesh,
-                                                partition_report)
-from ancf_petsc.assembly.partition import build_partition, dual_graph, partition_quality
+from ancf_petsc.assembly.mesh_partition import (PREFIX, as_block, graph_elements, graph_parts,
+                                                partition_mesh, partition_report)
+from ancf_petsc.assembly.node_directory import distributed_dual_graph
+from ancf_petsc.assembly.partition import (build_partition, dual_graph, element_ranges,
+                                           partition_quality)
 from ancf_petsc.elements import plate_meshes
 from conftest import NO_PTSCOTCH, has_ptscotch
 
@@ -43,17 +45,35 @@ class Option:
         PETSc.Options().delValue(self.name)
 
 
-def test_matmpiadj_plumbing_with_the_average_partitioner():
-    """The dual graph through MATMPIADJ and MatPartitioning ('average': in every PETSc):
-    one part per vertex, the same answer on every rank, all ranks used."""
+def test_distributed_dual_graph_is_the_whole_meshs():
+    """Each rank's rows of the distributed dual graph (its contiguous vertex range, found
+    through the facets' home ranks) are those rows of the serial dual_graph."""
     comm = PETSc.COMM_WORLD
-    blocks, _ = tire_and_beam()
-    graph = dual_graph(blocks)
+    blocks, n_nodes = tire_and_beam()
+    xadj, adjncy = dual_graph(blocks)
+    xl, al, lo, n = distributed_dual_graph(comm.tompi4py(), [as_block(b) for b in blocks],
+                                           n_nodes)
+    hi = lo + xl.size - 1
+    assert n == xadj.size - 1 and lo == element_ranges(n, comm.getSize())[comm.getRank()]
+    assert np.array_equal(xl, xadj[lo: hi + 1] - xadj[lo])
+    assert np.array_equal(al, adjncy[xadj[lo]: xadj[hi]])
+
+
+def test_matmpiadj_plumbing_with_the_average_partitioner():
+    """The distributed dual graph through MATMPIADJ and MatPartitioning ('average': in every
+    PETSc): one part per vertex, all ranks used, and every element sent to its part's rank."""
+    comm = PETSc.COMM_WORLD
+    blocks, n_nodes = tire_and_beam()
+    xl, al, lo, n = distributed_dual_graph(comm.tompi4py(), [as_block(b) for b in blocks],
+                                           n_nodes)
     with Option(PREFIX + "mat_partitioning_type", "average"):
-        ranks = graph_element_ranks(comm, graph)
-    assert ranks.shape == (graph[0].size - 1,)
+        parts = graph_parts(comm, xl, al, n)
+        elements = graph_elements(comm, [as_block(b) for b in blocks], n_nodes)
+    assert parts.shape == (xl.size - 1,)
+    ranks = np.concatenate(comm.tompi4py().allgather(parts))
     assert set(ranks) == set(range(comm.getSize()))
-    assert all(np.array_equal(g, ranks) for g in comm.tompi4py().allgather(ranks))
+    flat = np.concatenate([e + s for e, s in zip(elements, [0, len(blocks[0])])])
+    assert np.array_equal(flat, np.flatnonzero(ranks == comm.getRank()))
 
 
 @needs_ptscotch
