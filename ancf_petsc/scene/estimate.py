@@ -1,14 +1,15 @@
 """Peak memory of a run, estimated from the validated scene before anything is allocated.
 
-Per rank of R ranks (elements split evenly over the ranks, the mesh description on every
-rank, DESIGN §2):
+Per rank of R ranks (elements and the mesh description split evenly over the ranks, DESIGN
+§2):
 
-    M = M_base + M_mesh + κ_R M_elements / R + φ_R M_factor / R
+    M = M_base + κ_R (M_mesh + M_elements) / R + φ_R M_factor / R
 
 - ``M_base`` (:data:`M_BASE`): the interpreter with numpy, numba, PETSc, MPI and the
   compiled kernels.
-- ``M_mesh`` (on every rank): reference coordinates, initial rates, numbering and ownership
-  arrays, :data:`BYTES_PER_COORDINATE` per coordinate.
+- ``M_mesh``: reference coordinates, initial rates, numbering and ownership arrays of the
+  rank's nodes (the mesh description is distributed: docs/notes.md, *Distributed setup*),
+  :data:`BYTES_PER_COORDINATE` per coordinate.
 - ``M_elements``: per element, the quadrature data (``G`` and det J weights: n_q
   (n_shape·d + 1) doubles), the scalar mass matrix (n_shape² doubles) and the int32 offsets
   of its node pairs in the matrix rows; scenes with constraint equations (joints, rigid
@@ -176,8 +177,8 @@ def estimate(data: dict, ranks: int, modal: bool = False) -> Estimate:
         elements += body_el
         body_factor *= DYNAMIC_FACTORIZATIONS if dynamic else 1
         factor += body_factor
-        shares[name] = (body_mesh + (kappa * body_el + phi * body_factor) / ranks, n_el)
-    parts = {"base": M_BASE, "mesh": mesh, "elements": kappa * elements / ranks,
+        shares[name] = ((kappa * (body_mesh + body_el) + phi * body_factor) / ranks, n_el)
+    parts = {"base": M_BASE, "mesh": kappa * mesh / ranks, "elements": kappa * elements / ranks,
              "factorization": phi * factor / ranks}
     if modal:
         parts["modal"] = MODAL_DENSE_MATRICES * 8.0 * float(n_coord) ** 2

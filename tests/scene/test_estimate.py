@@ -56,7 +56,7 @@ def test_estimate_grows_with_the_mesh_and_divides_over_ranks():
     assert all(80 < g < 120 for g in grown.values())           # linear in the elements
     assert big.parts["base"] == small.parts["base"] == est.M_BASE
     two = est.estimate(scene("cantilever_static.toml", "bodies.beam.elements=100000").data, 2)
-    assert two.parts["mesh"] == big.parts["mesh"]              # replicated on every rank
+    assert 0.5 < two.parts["mesh"] / big.parts["mesh"] < 0.7     # distributed, with ghosts
     assert 0.5 < two.parts["elements"] / big.parts["elements"] < 0.7
     assert 0.5 < two.parts["factorization"] / big.parts["factorization"] < 0.7
     assert two.total > big.total
