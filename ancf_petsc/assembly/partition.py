@@ -1,8 +1,11 @@
-"""Element partition and nodal ownership across MPI ranks (pure numpy, no PETSc).
+"""Element partition and nodal ownership across MPI ranks (pure numpy, no PETSc): the rules,
+and their serial reference on the whole mesh.
 
-Every rank holds the whole (small) mesh description; what is distributed is the *work*: each
-element goes to one rank (its *element rank*), and each node is owned by the lowest rank
-whose elements touch it. Free nodal coordinates are numbered rank by rank, owned nodes in
+Each element goes to one rank (its *element rank*), and each node is owned by the lowest rank
+whose elements touch it. The model's set-up applies these rules without any rank holding the
+whole mesh (:mod:`.node_directory`); :func:`build_partition`, :func:`dual_graph` and
+:func:`partition_quality` here compute the same from whole-mesh arrays, the specification the
+distributed numbering is tested against (tests/assembly/test_mesh_partition.py). Free nodal coordinates are numbered rank by rank, owned nodes in
 increasing order, so that rank r owns the contiguous equation range [start_r, end_r).
 Fixed coordinates (eliminated constraints such as clamps) get equation number -1, which
 PETSc's ``MatSetValuesCOO``/``VecSetValues`` ignore: elimination costs nothing at assembly.
