@@ -12,10 +12,12 @@ where the columns of coordinates eliminated by the model (clamps, equation numbe
 dropped: their values are the model's prescribed ones (``model.e_ref``) and their rates zero.
 
 Distribution. Constraint k is evaluated by the rank owning its first node
-(``partition.owner[nodes[0]]``); global rows are numbered rank by rank, in list order within a
-rank, so every rank owns a contiguous row range and all entries of a row are computed where
-the row lives. Every rank knows the whole (small) constraint list, so the row layout needs
-no communication. A rank needs the free coordinates of its constraints' nodes, which may be
+(``DofMap.owner_of``, one Allreduce at set-up); global rows are numbered rank by rank, in list
+order within a rank, so every rank owns a contiguous row range and all entries of a row are
+computed where the row lives. Every rank knows the whole (small) constraint list, so the row
+layout needs no further communication. The set-up takes the whole mesh's equation numbers
+and reference coordinates (``DofMap.global_eq``, ``Model.e_ref``): joints belong to multibody
+scenes, whose meshes are small; the large meshes' set-up never builds them. A rank needs the free coordinates of its constraints' nodes, which may be
 owned by another rank (a joint between two partitions): one ``VecScatter`` from the free
 coordinates into the *need* vector of exactly those entries (built once) gathers them
 (serially: an index into the owned array), and its reverse (ADD) sends C_qᵀλ back.
