@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .partition import element_ranges
+from .partition import EquationRanges, element_ranges
 
 INT64 = np.int64
 
@@ -75,7 +75,7 @@ def node_owners_distributed(mpi, touched: np.ndarray, n_nodes: int) -> tuple[np.
 
 
 @dataclass(frozen=True)
-class LocalPartition:
+class LocalPartition(EquationRanges):
     """This rank's share of a distributed numbering (no array over the whole mesh).
 
     Attributes
@@ -95,14 +95,6 @@ class LocalPartition:
     local_nodes: np.ndarray
     owner_loc: np.ndarray
     eq_loc: np.ndarray
-
-    @property
-    def n_owned(self) -> int:
-        return int(self.ranges[self.rank + 1] - self.ranges[self.rank])
-
-    @property
-    def n_global(self) -> int:
-        return int(self.ranges[-1])
 
     def owned_mask(self) -> np.ndarray:
         """Which local nodes this rank owns."""

@@ -177,8 +177,23 @@ def partition_quality(blocks: list[np.ndarray], el_ranks: list[np.ndarray], owne
 
 
 # ------------------------------------------------------------------ the numbering
+class EquationRanges:
+    """The equation counts of a numbering whose rank ``rank`` owns [ranges[r], ranges[r+1])."""
+
+    rank: int
+    ranges: np.ndarray
+
+    @property
+    def n_owned(self) -> int:
+        return int(self.ranges[self.rank + 1] - self.ranges[self.rank])
+
+    @property
+    def n_global(self) -> int:
+        return int(self.ranges[-1])
+
+
 @dataclass(frozen=True)
-class Partition:
+class Partition(EquationRanges):
     """Numbering of the free coordinates of a mesh for one rank of a communicator.
 
     Attributes
@@ -201,14 +216,6 @@ class Partition:
     el_ranks: tuple
     local_nodes: np.ndarray
     owner: np.ndarray
-
-    @property
-    def n_owned(self) -> int:
-        return int(self.ranges[self.rank + 1] - self.ranges[self.rank])
-
-    @property
-    def n_global(self) -> int:
-        return int(self.ranges[-1])
 
 
 def build_partition(blocks: list[np.ndarray], n_nodes: int, dofs_per_node: int,
