@@ -41,7 +41,7 @@ from petsc4py import PETSc
 
 __all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "EW_VERSION", "run_options",
            "DirectSolver",
-           "NewtonTest", "scoped_options",
+           "NearlySymmetric", "NewtonTest", "scoped_options",
            "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
            "solver_type_for"]
 
@@ -79,6 +79,13 @@ MUMPS_WORKSPACE_MAX = 800
 MUMPS_SADDLE_WORKSPACE = 200
 """ICNTL(14) of the Newton solves (SNES) of constrained systems on more than one rank
 (:func:`run_options`)."""
+
+
+SKEW_RTOL = 1e-12
+"""Relative residual tolerance of GMRES in the Newton solves of a nearly symmetric tangent
+(:class:`NearlySymmetric`)."""
+SKEW_MAX_IT = 10
+"""GMRES iterations after which a nearly symmetric solve is redone by LU, and LU kept."""
 
 
 MUMPS_OPTIONS = {"mat_mumps_icntl_7": 2}
@@ -164,6 +171,61 @@ def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None,
         pc.setFactorOrdering(PETSc.Mat.OrderingType.NATURAL)
 
 
+class NearlySymmetric:
+    """The Newton solves of a tangent that is symmetric but for a small skew part (the
+    follower pressure's ∂Q_p/∂e, the viscous forces' ∂Q_v/∂e), factored by MUMPS: GMRES
+    preconditioned by MUMPS's LDLᵀ (SYM = 2) of the tangent's upper triangle. Cholesky on an
+    AIJ matrix reads the upper triangle, so the preconditioner triu(J) + triu(J)ᵀ − diag(J)
+    differs from J by the skew part alone, and GMRES reaches :data:`SKEW_RTOL` in one or two
+    iterations; the factorization needs half the flops of LU and ~25 % less memory (the
+    pressurized tire at 10⁴ plates: 1.27× faster per Newton step on one rank, 1.30× on two;
+    docs/notes.md, *LDLᵀ of the upper triangle*).
+
+    A tangent far from symmetric (GMRES not converged in :data:`SKEW_MAX_IT` iterations) has
+    that solve redone by MUMPS's LU of J, in the KSP's post-solve hook, and keeps LU (as the
+    preconditioner: GMRES then converges in one iteration) for the rest of the run; rank 0
+    prints it (:attr:`switched`: the reason and the iterations)."""
+
+    def __init__(self, ksp: PETSc.KSP):
+        self.switched = None                     # the reason and iterations of a switch
+        ksp.setType(PETSc.KSP.Type.GMRES)
+        ksp.setGMRESRestart(SKEW_MAX_IT)
+        ksp.setTolerances(rtol=SKEW_RTOL, max_it=SKEW_MAX_IT)
+        pc = ksp.getPC()
+        pc.setType(PETSc.PC.Type.CHOLESKY)
+        pc.setFactorSolverType("mumps")
+        ksp.setPostSolve(self._post)
+
+    def _post(self, ksp, b, x):
+        reason = ksp.getConvergedReason()
+        if reason > 0 or self.switched is not None:
+            return
+        its = ksp.getIterationNumber()
+        pc = ksp.getPC()
+        pc.setType(PETSc.PC.Type.LU)
+        pc.setFactorSolverType("mumps")
+        pc.setUp()
+        pc.apply(b, x)                            # the direct solution of this system
+        ksp.setConvergedReason(PETSc.KSP.ConvergedReason.CONVERGED_ITS)
+        self.switched = (_ksp_reason_name(reason), its)
+        PETSc.Sys.Print(f"{ksp.getOptionsPrefix() or ''}: GMRES with the LDLᵀ of the tangent's "
+                        f"upper triangle did not converge ({self.switched[0]} after {its} "
+                        "iterations: the tangent is far from symmetric); LU of the tangent "
+                        "from now on", comm=ksp.getComm())
+
+
+def _ksp_reason_name(reason: int) -> str:
+    names = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+    return names.get(reason, str(reason))
+
+
+def user_chose_linear_solver(prefix: str) -> bool:
+    """Whether the command line or the scene's ``petsc_options`` name ``<prefix>ksp_type``
+    or ``<prefix>pc_type``."""
+    opts = PETSc.Options()
+    return opts.hasName(prefix + "ksp_type") or opts.hasName(prefix + "pc_type")
+
+
 class NewtonTest:
     """Convergence test of the Newton iterations (SNES): PETSc's three tests — ‖F‖ ≤ atol,
     ‖F‖ ≤ rtol ‖F₀‖, ‖δ‖ ≤ stol ‖x‖ — and the same step test applied to the *predicted* next
@@ -242,19 +304,22 @@ def configure_iterative(ksp: PETSc.KSP, near_null=None):
 
 def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
                    mat: PETSc.Mat | None = None, symmetric: bool = False,
-                   inexact: bool = False) -> str:
+                   inexact: bool = False, nearly_symmetric: bool = False) -> str:
     """Newton with line search, the scene's tolerances (:class:`NewtonTest`), and the linear
     solver of :func:`linear_solver_kind`: a direct solve sized to the system (LDLᵀ when
-    ``symmetric``, :func:`configure_direct`), or GMRES + GAMG with ``near_null`` (a
-    ``PETSc.NullSpace``, set on the Jacobian matrix ``mat``, default the SNES's: call after
-    ``snes.setJacobian``), its tolerances by Eisenstat–Walker (:data:`EW_VERSION`) when
-    ``inexact``. Returns the kind chosen."""
+    ``symmetric``, :func:`configure_direct`; when ``nearly_symmetric`` — a tangent with a
+    small skew part and no constraint rows — and MUMPS by size, GMRES on MUMPS's LDLᵀ of the
+    upper triangle, :class:`NearlySymmetric`, unless the options name a KSP or PC), or
+    GMRES + GAMG with ``near_null`` (a ``PETSc.NullSpace``, set on the Jacobian matrix
+    ``mat``, default the SNES's: call after ``snes.setJacobian``), its tolerances by
+    Eisenstat–Walker (:data:`EW_VERSION`) when ``inexact``. Returns the kind chosen."""
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
     from .collectives import Collectives
     snes.setConvergenceTest(NewtonTest(settings, Collectives(snes.getComm())))
-    kind = linear_solver_kind(snes.getOptionsPrefix() or "", n_global, near_null)
+    prefix = snes.getOptionsPrefix() or ""
+    kind = linear_solver_kind(prefix, n_global, near_null)
     if kind == "iterative":
         if near_null is not None:
             P = mat if mat is not None else snes.getJacobian()[1]
@@ -264,6 +329,9 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
         if inexact:
             snes.setUseEW(True)
             snes.setParamsEW(version=EW_VERSION)
+    elif (nearly_symmetric and not symmetric and not user_chose_linear_solver(prefix)
+          and solver_type_for(snes.getComm(), n_global) == "mumps"):
+        NearlySymmetric(snes.getKSP())            # kept alive by its post-solve hook
     else:
         configure_direct(snes.getKSP(), n_global, symmetric=symmetric)
     return kind
@@ -271,8 +339,11 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
 
 def factorization(ksp: PETSc.KSP) -> str | None:
     """``"lu"`` or ``"cholesky"`` (the PC type of a direct solve, after ``setFromOptions``),
-    None for an iterative one: recorded in the integrator's parameters."""
+    ``"cholesky+gmres"`` for :class:`NearlySymmetric`, None for an iterative one: recorded
+    in the integrator's parameters."""
     pc = ksp.getPC().getType()
+    if pc == "cholesky" and ksp.getType() == "gmres":
+        return "cholesky+gmres"
     return pc if pc in ("lu", "cholesky") else None
 
 

@@ -60,7 +60,7 @@ class StaticSolver(Integrator):
         snes.setJacobian(jacobian, J, J)
         self.linear_solver = configure_snes(snes, s, n_global, near_null,
                                             symmetric=eqs is None and m.symmetric_tangent,
-                                            inexact=True)
+                                            inexact=True, nearly_symmetric=eqs is None)
         self.ksp_iterations = 0                  # Krylov iterations of the run (1 per direct solve)
         self.parameters["linear_solver"] = self.linear_solver
         # full Newton steps: the load stepping (halved on a failure) is the globalization;
@@ -73,7 +73,7 @@ class StaticSolver(Integrator):
         self.factorization = factorization(snes.getKSP())     # "lu", "cholesky" or None
         self.parameters["factorization"] = self.factorization
         # the iterative solves' tolerance: Eisenstat-Walker (solvers.EW_VERSION) or fixed
-        self.parameters["linear_rtol"] = (None if self.factorization else
+        self.parameters["linear_rtol"] = (None if self.factorization in ("lu", "cholesky") else
                                           "eisenstat-walker" if snes.getUseEW()
                                           else snes.getKSP().getTolerances()[0])
         x_prev = x.duplicate()

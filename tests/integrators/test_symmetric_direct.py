@@ -58,9 +58,11 @@ def test_static_newton_factors_by_ldlt_and_agrees_with_lu(shared_tmp, capsys):
     assert np.abs(tip - tip_lu).max() <= 1e-10 * np.abs(tip_lu).max()
 
 
-def test_ts_alpha_factors_by_ldlt_without_damping_and_lu_with_it():
+def test_ts_alpha_factors_by_ldlt_without_damping_and_preconditions_gmres_with_it():
+    """Without damping the tangent is symmetric (LDLᵀ); with it, nearly symmetric: GMRES on
+    the LDLᵀ of its upper triangle (solvers.NearlySymmetric)."""
     for name, expected in (("cantilever_static.toml", "cholesky"),
-                           ("cantilever_damped.toml", "lu")):
+                           ("cantilever_damped.toml", "cholesky+gmres")):
         sc = load_scene(example(name), BEAM + [
             'integrator={method="ts_alpha", t_end=2e-5, dt=1e-5, rho_infinity=0.9}'])
         m = build_model(sc, PETSc.COMM_WORLD)
