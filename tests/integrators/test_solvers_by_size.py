@@ -131,7 +131,10 @@ def test_gamg_tire_agrees_with_the_direct_solve(shared_tmp, capsys):
             p = json.loads(f.attrs["integrator_parameters"])
             params[name], rtol[name] = p["linear_solver"], p["linear_rtol"]
     assert params == {"direct": "direct", "gamg": "iterative", "gamg_fixed": "iterative"}
-    assert rtol == {"direct": None, "gamg": "eisenstat-walker", "gamg_fixed": solvers.KSP_RTOL}
+    # the direct solve: PETSc's LU serially (~1000 unknowns); on 2 ranks MUMPS, and the
+    # follower pressure's small skew part makes it GMRES on the LDLᵀ (solvers.NearlySymmetric)
+    direct = None if world().size == 1 else solvers.SKEW_RTOL
+    assert rtol == {"direct": direct, "gamg": "eisenstat-walker", "gamg_fixed": solvers.KSP_RTOL}
     for name in ("gamg", "gamg_fixed"):
         moved = np.linalg.norm(crowns["direct"] - crowns[name])
         assert moved <= 1e-7 * np.linalg.norm(crowns["direct"]), name
