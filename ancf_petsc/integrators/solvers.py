@@ -173,13 +173,14 @@ def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None,
 
 class NearlySymmetric:
     """The Newton solves of a tangent that is symmetric but for a small skew part (the
-    follower pressure's ∂Q_p/∂e, the viscous forces' ∂Q_v/∂e), factored by MUMPS: GMRES
-    preconditioned by MUMPS's LDLᵀ (SYM = 2) of the tangent's upper triangle. Cholesky on an
-    AIJ matrix reads the upper triangle, so the preconditioner triu(J) + triu(J)ᵀ − diag(J)
-    differs from J by the skew part alone, and GMRES reaches :data:`SKEW_RTOL` in one or two
-    iterations; the factorization needs half the flops of LU and ~25 % less memory (the
-    pressurized tire at 10⁴ plates: 1.27× faster per Newton step on one rank, 1.30× on two;
-    docs/notes.md, *LDLᵀ of the upper triangle*).
+    follower pressure's ∂Q_p/∂e, the viscous forces' ∂Q_v/∂e), factored by MUMPS: flexible
+    GMRES preconditioned by MUMPS's LDLᵀ (SYM = 2) of the tangent's upper triangle. Cholesky
+    on an AIJ matrix reads the upper triangle, so the preconditioner triu(J) + triu(J)ᵀ −
+    diag(J) differs from J by the skew part alone, and the true residual falls below
+    :data:`SKEW_RTOL` in one or two iterations (FGMRES: one preconditioner application per
+    iteration and none for the solution, against two for left-preconditioned GMRES); the
+    factorization needs half the flops of LU and ~25 % less memory (docs/notes.md, *LDLᵀ of
+    the upper triangle*).
 
     A tangent far from symmetric (GMRES not converged in :data:`SKEW_MAX_IT` iterations) has
     that solve redone by MUMPS's LU of J, in the KSP's post-solve hook, and keeps LU (as the
@@ -188,7 +189,7 @@ class NearlySymmetric:
 
     def __init__(self, ksp: PETSc.KSP):
         self.switched = None                     # the reason and iterations of a switch
-        ksp.setType(PETSc.KSP.Type.GMRES)
+        ksp.setType(PETSc.KSP.Type.FGMRES)
         ksp.setGMRESRestart(SKEW_MAX_IT)
         ksp.setTolerances(rtol=SKEW_RTOL, max_it=SKEW_MAX_IT)
         pc = ksp.getPC()
