@@ -343,7 +343,7 @@ def factorization(ksp: PETSc.KSP) -> str | None:
     ``"cholesky+gmres"`` for :class:`NearlySymmetric`, None for an iterative one: recorded
     in the integrator's parameters."""
     pc = ksp.getPC().getType()
-    if pc == "cholesky" and ksp.getType() == "gmres":
+    if pc == "cholesky" and ksp.getType() in ("gmres", "fgmres"):
         return "cholesky+gmres"
     return pc if pc in ("lu", "cholesky") else None
 
