@@ -131,9 +131,9 @@ class DofMap:
         """Whether this rank owns each of the global ``global_nodes`` (not collective: a node
         not local here is another rank's)."""
         nodes = np.asarray(global_nodes, dtype=np.int64)
-        ln = np.minimum(np.searchsorted(self.local_nodes, nodes), max(self.local_nodes.size - 1, 0))
         if not self.local_nodes.size:
             return np.zeros(nodes.shape, dtype=bool)
+        ln = np.minimum(np.searchsorted(self.local_nodes, nodes), self.local_nodes.size - 1)
         return (self.local_nodes[ln] == nodes) & (self.partition.owner_loc[ln] == self.partition.rank)
 
     def owner_of(self, global_nodes) -> np.ndarray:
@@ -150,11 +150,17 @@ class DofMap:
         """The equation number of every coordinate of the whole mesh (n_nodes · dofs_per_node,
         −1 fixed) on every rank: for the few whole-mesh consumers (joint constraints, modal
         analysis), not the set-up. Collective."""
+        return self.whole_from_owned(self.eq_loc, -1)
+
+    def whole_from_owned(self, values_loc: np.ndarray, fill) -> np.ndarray:
+        """An array over every coordinate of the whole mesh, on every rank, from per-local-
+        coordinate ``values_loc``: each owner gives its nodes' entries, the other ranks
+        ``fill``, below every value (one Allreduce MAX joins them). Collective."""
         from mpi4py import MPI
 
         own = np.repeat(self.partition.owned_mask(), self.dofs_per_node)
-        mine = np.full(self.n_nodes * self.dofs_per_node, -1, dtype=np.int64)
-        mine[self.global_ldofs[own]] = self.eq_loc[own]
+        mine = np.full(self.n_nodes * self.dofs_per_node, fill, dtype=values_loc.dtype)
+        mine[self.global_ldofs[own]] = values_loc[own]
         out = np.empty_like(mine)
         self.comm.tompi4py().Allreduce(mine, out, op=MPI.MAX)
         return out

@@ -220,11 +220,18 @@ def _ksp_reason_name(reason: int) -> str:
     return names.get(reason, str(reason))
 
 
+def named_linear_solver(prefix: str) -> tuple[str | None, str | None]:
+    """(``<prefix>ksp_type``, ``<prefix>pc_type``) as the command line or the scene's
+    ``petsc_options`` name them (None where they do not)."""
+    opts = PETSc.Options()
+    return tuple(opts.getString(prefix + k) if opts.hasName(prefix + k) else None
+                 for k in ("ksp_type", "pc_type"))
+
+
 def user_chose_linear_solver(prefix: str) -> bool:
     """Whether the command line or the scene's ``petsc_options`` name ``<prefix>ksp_type``
     or ``<prefix>pc_type``."""
-    opts = PETSc.Options()
-    return opts.hasName(prefix + "ksp_type") or opts.hasName(prefix + "pc_type")
+    return named_linear_solver(prefix) != (None, None)
 
 
 class NewtonTest:
@@ -285,9 +292,7 @@ def linear_solver_kind(prefix: str, n_global: int, near_null=None) -> str:
     (``preonly``, ``lu`` or ``cholesky``: direct; anything else: iterative); otherwise
     iterative above :data:`ITERATIVE_ABOVE` unknowns when the near-null space of the system
     is known (``near_null``), direct below."""
-    opts = PETSc.Options()
-    ksp, pc = (opts.getString(prefix + k) if opts.hasName(prefix + k) else None
-               for k in ("ksp_type", "pc_type"))
+    ksp, pc = named_linear_solver(prefix)
     if ksp is not None or pc is not None:
         return "direct" if ksp == "preonly" or pc in ("lu", "cholesky") else "iterative"
     return "iterative" if near_null is not None and n_global > ITERATIVE_ABOVE else "direct"
