@@ -71,7 +71,12 @@ def main():
         pc = ksp.getPC()
         pc.setType(settings.pop("pc", "lu"))
         pc.setFactorSolverType("mumps")
+        spd = bool(settings.pop("spd", False))          # MUMPS's SYM = 1 (no pivoting)
+        if spd:
+            J.setOption(PETSc.Mat.Option.SPD, True)
         pc.setFactorSetUpSolverType()
+        if spd:
+            J.setOption(PETSc.Mat.Option.SPD, False)
         F = pc.getFactorMatrix()
         F.setMumpsIcntl(14, 50)
         for k, v in settings.items():

@@ -174,27 +174,39 @@ def configure_direct(ksp: PETSc.KSP, n_global: int, solver: str | None = None,
 class NearlySymmetric:
     """The Newton solves of a tangent that is symmetric but for a small skew part (the
     follower pressure's ∂Q_p/∂e, the viscous forces' ∂Q_v/∂e), factored by MUMPS: flexible
-    GMRES preconditioned by MUMPS's LDLᵀ (SYM = 2) of the tangent's upper triangle. Cholesky
-    on an AIJ matrix reads the upper triangle, so the preconditioner triu(J) + triu(J)ᵀ −
-    diag(J) differs from J by the skew part alone, and the true residual falls below
+    GMRES preconditioned by MUMPS's LDLᵀ of the tangent's upper triangle. Cholesky on an AIJ
+    matrix reads the upper triangle, so the preconditioner triu(J) + triu(J)ᵀ − diag(J)
+    differs from J by the skew part alone, and the true residual falls below
     :data:`SKEW_RTOL` in one or two iterations (FGMRES: one preconditioner application per
     iteration and none for the solution, against two for left-preconditioned GMRES); the
     factorization needs half the flops of LU and ~25 % less memory (docs/notes.md, *LDLᵀ of
     the upper triangle*).
 
-    A tangent far from symmetric (GMRES not converged in :data:`SKEW_MAX_IT` iterations) has
-    that solve redone by MUMPS's LU of J, in the KSP's post-solve hook, and keeps LU (as the
-    preconditioner: GMRES then converges in one iteration) for the rest of the run; rank 0
-    prints it (:attr:`switched`: the reason and the iterations)."""
+    The LDLᵀ is MUMPS's SYM = 1, without numerical pivoting (:func:`factor_without_pivoting`):
+    on 2 ranks it keeps the one-rank flops (41.8 GFlop at 10⁴ tire plates against 43.6 with
+    SYM = 2's pivoting) and factors 10 % faster (docs/notes.md, *SYM = 1*). Indefinite
+    tangents factor too (negative pivots are kept); a pivot that loses its accuracy shows as
+    GMRES not converging, and an exactly zero one as a failed preconditioner: both are the
+    case below.
 
-    def __init__(self, ksp: PETSc.KSP):
+    A tangent far from symmetric (GMRES not converged in :data:`SKEW_MAX_IT` iterations, or
+    the LDLᵀ failed) has that solve redone by MUMPS's LU of J, in the KSP's post-solve hook,
+    and keeps LU (as the preconditioner: GMRES then converges in one iteration) for the rest
+    of the run; rank 0 prints it (:attr:`switched`: the reason and the iterations).
+
+    ``A``, ``P``: the KSP's operators (the tangent, as both), set here so that the factor is
+    created now, with SYM = 1."""
+
+    def __init__(self, ksp: PETSc.KSP, A: PETSc.Mat, P: PETSc.Mat | None = None):
         self.switched = None                     # the reason and iterations of a switch
         ksp.setType(PETSc.KSP.Type.FGMRES)
         ksp.setGMRESRestart(SKEW_MAX_IT)
         ksp.setTolerances(rtol=SKEW_RTOL, max_it=SKEW_MAX_IT)
+        ksp.setOperators(A, A if P is None else P)
         pc = ksp.getPC()
         pc.setType(PETSc.PC.Type.CHOLESKY)
         pc.setFactorSolverType("mumps")
+        factor_without_pivoting(pc)
         ksp.setPostSolve(self._post)
 
     def _post(self, ksp, b, x):
@@ -203,16 +215,36 @@ class NearlySymmetric:
             return
         its = ksp.getIterationNumber()
         pc = ksp.getPC()
+        failed = mumps_failure(pc)                # the LDLᵀ itself failed (a zero pivot)
+        why = (f"the LDLᵀ without pivoting failed: {describe_mumps(failed)}" if failed else
+               f"GMRES with it did not converge in {its} iterations: the tangent is far from "
+               "symmetric")
         pc.setType(PETSc.PC.Type.LU)
         pc.setFactorSolverType("mumps")
         pc.setUp()
         pc.apply(b, x)                            # the direct solution of this system
         ksp.setConvergedReason(PETSc.KSP.ConvergedReason.CONVERGED_ITS)
         self.switched = (_ksp_reason_name(reason), its)
-        PETSc.Sys.Print(f"{ksp.getOptionsPrefix() or ''}: GMRES with the LDLᵀ of the tangent's "
-                        f"upper triangle did not converge ({self.switched[0]} after {its} "
-                        "iterations: the tangent is far from symmetric); LU of the tangent "
-                        "from now on", comm=ksp.getComm())
+        PETSc.Sys.Print(f"{ksp.getOptionsPrefix() or ''}: the LDLᵀ of the tangent's upper "
+                        f"triangle ({self.switched[0]}): {why}; LU of the tangent from now on",
+                        comm=ksp.getComm())
+
+
+def factor_without_pivoting(pc: PETSc.PC):
+    """Create the MUMPS factor of a Cholesky PC as SYM = 1: LDLᵀ without numerical pivoting
+    (SYM = 2, PETSc's choice for any matrix not flagged positive definite, searches 1×1 and
+    2×2 pivots). PETSc takes SYM = 1 for a matrix flagged SPD when the factor is created,
+    and keeps it for the factor's life; the flag is withdrawn right after (the matrix is
+    neither symmetric nor, necessarily, definite). The factor reads its options (``-<PC
+    prefix>mat_mumps_*``) under the PC's prefix, as one PETSc creates would."""
+    P = pc.getOperators()[1]
+    P.setOption(PETSc.Mat.Option.SPD, True)
+    try:
+        pc.setFactorSetUpSolverType()
+    finally:
+        for o in (PETSc.Mat.Option.SPD, PETSc.Mat.Option.SYMMETRIC, PETSc.Mat.Option.HERMITIAN):
+            P.setOption(o, False)
+    pc.getFactorMatrix().setOptionsPrefix(pc.getOptionsPrefix())
 
 
 def _ksp_reason_name(reason: int) -> str:
@@ -337,7 +369,9 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
             snes.setParamsEW(version=EW_VERSION)
     elif (nearly_symmetric and not symmetric and not user_chose_linear_solver(prefix)
           and solver_type_for(snes.getComm(), n_global) == "mumps"):
-        NearlySymmetric(snes.getKSP())            # kept alive by its post-solve hook
+        A, P, _ = snes.getJacobian()
+        P = mat if mat is not None else P
+        NearlySymmetric(snes.getKSP(), A if A is not None else P, P)   # kept alive by its hook
     else:
         configure_direct(snes.getKSP(), n_global, symmetric=symmetric)
     return kind
