@@ -19,7 +19,11 @@ flops), the interface sum and LU, the
 solve, and the relative residual against the assembled matrix; then MUMPS on the assembled
 matrix over all ranks (AMF, what the package uses) for comparison.
 
-    mpirun -n 2 python scripts/bench_schur_dd.py [--divisions 200 50] [--partition graph]
+    mpirun -n 2 python scripts/bench_schur_dd.py [--divisions 200 50] [--partition graph] [--ldlt]
+
+``--ldlt``: MUMPS's LDLᵀ without pivoting (SYM = 1, what ``solvers.NearlySymmetric`` uses) of
+the upper triangles, for the ranks' matrices and the reference alike, instead of LU; MUMPS then
+returns the lower triangle of S_r, which is mirrored.
 """
 
 from __future__ import annotations
@@ -55,10 +59,26 @@ def interface_nodes(conns, el_ranks, n_nodes) -> np.ndarray:
     return (hi >= 0) & (lo != hi)
 
 
+def factor_type(pc, ldlt: bool):
+    """MUMPS LU on ``pc`` (its operators set), or with ``ldlt`` its LDLᵀ without pivoting
+    (SYM = 1)."""
+    if ldlt:
+        from ancf_petsc.integrators.solvers import factor_without_pivoting
+        pc.setType("cholesky")
+        pc.setFactorSolverType("mumps")
+        factor_without_pivoting(pc)
+    else:
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+        pc.setFactorSetUpSolverType()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--divisions", type=int, nargs=2, default=[200, 50])
     ap.add_argument("--partition", choices=("blocks", "graph"), default="blocks")
+    ap.add_argument("--ldlt", action="store_true",
+                    help="LDLᵀ without pivoting (SYM = 1) instead of LU, both solvers")
     args, petsc_args = ap.parse_known_args()
     import petsc4py
     petsc4py.init([sys.argv[0]] + petsc_args)
@@ -127,9 +147,7 @@ def main() -> int:
     ksp.setOperators(A)
     ksp.setType("preonly")
     pc = ksp.getPC()
-    pc.setType("lu")
-    pc.setFactorSolverType("mumps")
-    pc.setFactorSetUpSolverType()
+    factor_type(pc, args.ldlt)
     F = pc.getFactorMatrix()
     F.setMumpsIcntl(7, 2)
     schur_is = PETSc.IS().createGeneral(gamma, comm=PETSc.COMM_SELF)
@@ -147,6 +165,8 @@ def main() -> int:
         S_r = np.ctypeslib.as_array(ptr, shape=(k * k,)).reshape(k, k, order="F").copy()
         lib.MatDenseRestoreArrayRead(S_h, ctypes.byref(ptr))
         lib.MatFactorRestoreSchurComplement(VP(F.handle), ctypes.byref(S_h), status)
+        if args.ldlt:                             # the lower triangle holds S_r
+            S_r = np.tril(S_r) + np.tril(S_r, -1).T
         return S_r
 
     t = clock()
@@ -208,9 +228,7 @@ def main() -> int:
     ref.setOperators(J)
     ref.setType("preonly")
     rpc = ref.getPC()
-    rpc.setType("lu")
-    rpc.setFactorSolverType("mumps")
-    rpc.setFactorSetUpSolverType()
+    factor_type(rpc, args.ldlt)
     rpc.getFactorMatrix().setMumpsIcntl(7, 2)
     t = clock()
     ref.setUp()
