@@ -107,6 +107,19 @@ def test_the_ldlt_pivots_nothing_and_reads_the_options_under_the_prefix(tmp_path
     assert not M.isSymmetricKnown()[1]          # the SPD flag the factor needed is withdrawn
 
 
+def test_an_indefinite_tangent_keeps_the_ldlt():
+    """Diagonal entries of alternating sign (half the eigenvalues negative, every leading
+    minor nonzero): the LDLᵀ without pivoting keeps its negative pivots and GMRES converges."""
+    S = np.diag([(-1.0) ** i * (3.0 + 0.01 * i) for i in range(N)])
+    S += 0.3 * (np.eye(N, k=1) + np.eye(N, k=-1))
+    A, M, b = system(1e-6, S=S)
+    ksp, ns, x = solve(M, b)
+    assert ns.switched is None and ksp.getPC().getType() == "cholesky"
+    assert ksp.getConvergedReason() > 0 and ksp.getIterationNumber() <= 3
+    assert np.sum(np.linalg.eigvalsh(S) < 0) == N // 2
+    assert np.allclose(A @ full(x), full(b), rtol=0, atol=1e-9)
+
+
 def test_a_zero_pivot_of_the_ldlt_is_redone_by_lu(capsys):
     """[[0, 1], [1, 0]] blocks: every symmetric elimination order meets a zero pivot, so the
     LDLᵀ without pivoting fails (MUMPS INFOG(1) = −10) and the solve is LU's."""
