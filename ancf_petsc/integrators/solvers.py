@@ -184,7 +184,8 @@ class NearlySymmetric:
 
     The LDLᵀ is MUMPS's SYM = 1, without numerical pivoting (:func:`factor_without_pivoting`):
     on 2 ranks it keeps the one-rank flops (41.8 GFlop at 10⁴ tire plates against 43.6 with
-    SYM = 2's pivoting) and factors 10 % faster (docs/notes.md, *SYM = 1*). Indefinite
+    SYM = 2's pivoting), factors 5–10 % faster there and shortens the 2-rank Newton step by
+    4 % (docs/notes.md, *SYM = 1*). Indefinite
     tangents factor too (negative pivots are kept); a pivot that loses its accuracy shows as
     GMRES not converging, and an exactly zero one as a failed preconditioner: both are the
     case below.
