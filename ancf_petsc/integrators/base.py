@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field
 from .checkpointing import model_counters, restore_model_counters
 from .collectives import Collectives
 from .settings import method_settings
-from .solvers import run_options, scoped_options
+from .solvers import run_options, scoped_options, solver_switch
 
 
 class IntegrationError(RuntimeError):
@@ -138,6 +138,10 @@ class Integrator(ABC):
             self._name_unexpected(exc)
             raise
         finally:
+            switch = solver_switch(getattr(self, "newton_ksp", None))
+            self.newton_ksp = None                 # not kept alive (with its factor) after the run
+            if switch is not None:                 # the result says which solves were LU
+                self.parameters["factorization_switch"] = switch
             if observe.h_max > 0.0:
                 stats.step_size_min, stats.step_size_max = observe.h_min, observe.h_max
             stats.force_evaluations = self.model.residual_calls

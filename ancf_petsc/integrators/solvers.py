@@ -41,7 +41,7 @@ from petsc4py import PETSc
 
 __all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "EW_VERSION", "run_options",
            "DirectSolver",
-           "NearlySymmetric", "NewtonTest", "scoped_options",
+           "NearlySymmetric", "NewtonTest", "scoped_options", "solver_switch",
            "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
            "solver_type_for"]
 
@@ -200,6 +200,8 @@ class NearlySymmetric:
 
     def __init__(self, ksp: PETSc.KSP, A: PETSc.Mat, P: PETSc.Mat | None = None):
         self.switched = None                     # the reason and iterations of a switch
+        self.solves = 0                          # linear solves so far
+        self.switched_at = None                  # the solve (1, 2, ...) that switched
         ksp.setType(PETSc.KSP.Type.FGMRES)
         ksp.setGMRESRestart(SKEW_MAX_IT)
         ksp.setTolerances(rtol=SKEW_RTOL, max_it=SKEW_MAX_IT)
@@ -209,8 +211,10 @@ class NearlySymmetric:
         pc.setFactorSolverType("mumps")
         factor_without_pivoting(pc)
         ksp.setPostSolve(self._post)
+        ksp.setAttr(_NEARLY_SYMMETRIC, self)
 
     def _post(self, ksp, b, x):
+        self.solves += 1
         reason = ksp.getConvergedReason()
         if reason > 0 or self.switched is not None:
             return
@@ -226,9 +230,24 @@ class NearlySymmetric:
         pc.apply(b, x)                            # the direct solution of this system
         ksp.setConvergedReason(PETSc.KSP.ConvergedReason.CONVERGED_ITS)
         self.switched = (_ksp_reason_name(reason), its)
+        self.switched_at = self.solves
         PETSc.Sys.Print(f"{ksp.getOptionsPrefix() or ''}: the LDLᵀ of the tangent's upper "
                         f"triangle ({self.switched[0]}): {why}; LU of the tangent from now on",
                         comm=ksp.getComm())
+
+
+_NEARLY_SYMMETRIC = "ancf_nearly_symmetric"
+
+
+def solver_switch(ksp: PETSc.KSP | None) -> dict | None:
+    """What a :class:`NearlySymmetric` solve on ``ksp`` switched to LU for (None if it did
+    not, or ``ksp`` is not one): recorded as ``factorization_switch`` in the integrator's
+    parameters, so that the result file says which factorization its solves used."""
+    ns = ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
+    if ns is None or ns.switched is None:
+        return None
+    return {"from": "cholesky+gmres", "to": "lu", "reason": ns.switched[0],
+            "gmres_iterations": ns.switched[1], "linear_solve": ns.switched_at}
 
 
 def factor_without_pivoting(pc: PETSc.PC):

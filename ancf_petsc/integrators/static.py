@@ -71,6 +71,7 @@ class StaticSolver(Integrator):
             configure_direct(snes.getKSP(), n_global, "mumps")
         snes.setFromOptions()
         self.factorization = factorization(snes.getKSP())     # "lu", "cholesky" or None
+        self.newton_ksp = snes.getKSP()           # Integrator.run records a solver switch
         self.parameters["factorization"] = self.factorization
         # the iterative solves' tolerance: Eisenstat-Walker (solvers.EW_VERSION) or fixed
         self.parameters["linear_rtol"] = (None if self.factorization in ("lu", "cholesky") else

@@ -328,6 +328,7 @@ class TSAlpha(Integrator):
             raise IntegrationError(self.method, 0.0, dt, checked)
         self.parameters.update(checked)
         self.factorization = factorization(snes.getKSP())     # "lu", "cholesky" or None
+        self.newton_ksp = snes.getKSP()           # Integrator.run records a solver switch
         return ts
 
 

@@ -56,6 +56,7 @@ def full(v):
 def test_nearly_symmetric_system_converges_in_a_few_iterations():
     A, M, b = system(1e-6)
     ksp, ns, x = solve(M, b)
+    assert solvers.solver_switch(ksp) is None
     assert ksp.getConvergedReason() > 0 and ksp.getIterationNumber() <= 3
     assert ns.switched is None and ksp.getPC().getType() == "cholesky"
     assert solvers.factorization(ksp) == "cholesky+gmres"
@@ -67,6 +68,10 @@ def test_far_from_symmetric_system_is_redone_by_lu_and_lu_kept(capsys):
     ksp, ns, x = solve(M, b)
     _, _, x_lu = solve(M, b, nearly=False)
     assert ns.switched is not None and ns.switched[1] == solvers.SKEW_MAX_IT
+    assert solvers.solver_switch(ksp) == {"from": "cholesky+gmres", "to": "lu",
+                                          "reason": "DIVERGED_MAX_IT",
+                                          "gmres_iterations": solvers.SKEW_MAX_IT,
+                                          "linear_solve": 1}
     assert ksp.getConvergedReason() > 0 and ksp.getPC().getType() == "lu"
     assert np.allclose(full(x), full(x_lu), rtol=1e-10, atol=1e-12)
     if PETSc.COMM_WORLD.getRank() == 0:

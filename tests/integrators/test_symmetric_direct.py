@@ -69,3 +69,29 @@ def test_ts_alpha_factors_by_ldlt_without_damping_and_preconditions_gmres_with_i
         integ = make_integrator(m, sc.data["integrator"])
         integ.run(None)
         assert integ.factorization == expected
+
+
+def test_a_switch_to_lu_is_recorded_in_the_parameters(monkeypatch):
+    """A nearly symmetric run whose LDLᵀ fails (here: MUMPS held to 1 MB, ICNTL(23), on the
+    LDLᵀ's factor alone) finishes by LU and records the switch as ``factorization_switch``;
+    a run without one records none."""
+    from ancf_petsc.integrators import solvers
+    sc = load_scene(example("cantilever_damped.toml"), BEAM + [
+        'integrator={method="ts_alpha", t_end=2e-5, dt=1e-5, rho_infinity=0.9}'])
+    m = build_model(sc, PETSc.COMM_WORLD)
+    integ = make_integrator(m, sc.data["integrator"])
+    integ.run(None)
+    assert "factorization_switch" not in integ.parameters
+    original = solvers.factor_without_pivoting
+
+    def starved(pc):
+        original(pc)
+        pc.getFactorMatrix().setMumpsIcntl(23, 1)
+
+    monkeypatch.setattr(solvers, "factor_without_pivoting", starved)
+    integ = make_integrator(m, sc.data["integrator"])
+    stats = integ.run(None)
+    assert stats.steps_accepted == 2 and integ.factorization == "cholesky+gmres"
+    assert integ.parameters["factorization_switch"] == {
+        "from": "cholesky+gmres", "to": "lu", "reason": "DIVERGED_PCSETUP_FAILED",
+        "gmres_iterations": 0, "linear_solve": 1}
