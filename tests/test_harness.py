@@ -118,8 +118,12 @@ def test_a_collective_mismatch_under_mpirun_fails_instead_of_hanging(tmp_path):
     out = res.stderr + res.stdout
     assert out.count("Timeout (0:00:05)!") == 2                 # every rank prints its stacks
     rank0, rank1 = (out.index(f"in rank_{r}_of_2") for r in (0, 1))
-    # rank 0 waits in the test's Barrier, rank 1 (done with its tests) in the closing Allreduce
-    assert "in test_collective_mismatch" in out[out.rfind("Timeout", 0, rank0):rank0]
+    # rank 0 waits in the test's Barrier, or (1 run in ~10 here) just after it in the
+    # harness's next collective: MPI leaves mismatched collectives undefined, and Open MPI's
+    # Barrier can complete against rank 1's later broadcast on COMM_WORLD. Rank 1, done with
+    # the test, waits in the harness (its comparison or the closing Allreduce) either way.
+    stack0 = out[out.rfind("Timeout", 0, rank0):rank0]
+    assert "in test_collective_mismatch" in stack0 or "tests/lockstep.py" in stack0
     assert "in test_collective_mismatch" not in out[out.rfind("Timeout", 0, rank1):rank1]
 
 
