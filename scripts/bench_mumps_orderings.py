@@ -44,6 +44,7 @@ def main():
     petsc4py.init([sys.argv[0]] + petsc_args)
     from petsc4py import PETSc
 
+    from ancf_petsc.integrators.solvers import factor_without_pivoting
     from ancf_petsc.scene import load_scene
     from ancf_petsc.scene.builder import build_model
 
@@ -71,12 +72,10 @@ def main():
         pc = ksp.getPC()
         pc.setType(settings.pop("pc", "lu"))
         pc.setFactorSolverType("mumps")
-        spd = bool(settings.pop("spd", False))          # MUMPS's SYM = 1 (no pivoting)
-        if spd:
-            J.setOption(PETSc.Mat.Option.SPD, True)
-        pc.setFactorSetUpSolverType()
-        if spd:
-            J.setOption(PETSc.Mat.Option.SPD, False)
+        if settings.pop("spd", False):                 # MUMPS's SYM = 1 (no pivoting)
+            factor_without_pivoting(pc)
+        else:
+            pc.setFactorSetUpSolverType()
         F = pc.getFactorMatrix()
         F.setMumpsIcntl(14, 50)
         for k, v in settings.items():

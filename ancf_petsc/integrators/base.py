@@ -110,6 +110,7 @@ class Integrator(ABC):
         self.parameters = self.settings.as_dict()
         self._restored = None          # a checkpoint_state() to continue from
         self._live = None              # (stats, step sizes, start, earlier wall/CPU time) while running
+        self.newton_ksp = None         # the Newton solves' KSP during a run (solver_switch)
 
     def run(self, observer=None) -> RunStats:
         """Integrate; the wall and CPU times exclude the one-time JIT compilation (model.warm_up)."""
@@ -138,7 +139,7 @@ class Integrator(ABC):
             self._name_unexpected(exc)
             raise
         finally:
-            switch = solver_switch(getattr(self, "newton_ksp", None))
+            switch = solver_switch(self.newton_ksp)
             self.newton_ksp = None                 # not kept alive (with its factor) after the run
             if switch is not None:                 # the result says which solves were LU
                 self.parameters["factorization_switch"] = switch
