@@ -118,6 +118,9 @@ class Model:
                                       if t.has_tangent and t.block.name == name]
                                for name in dofmap.blocks}
         self._chunks = {}
+        self.neumann = None
+        """A :class:`~.assembly.neumann.NeumannMatrix` that :meth:`jacobian` fills with this
+        rank's own share of its target matrix (a substructured solve's), or None."""
         self.residual_calls = 0
         self.jacobian_calls = 0
 
@@ -304,6 +307,8 @@ class Model:
                     term.add_tangents(t, self.e_loc, self.edot_loc, K, shift_v, k == 0,
                                       slice(lo, lo + K.shape[0]))
                 pattern.add(v, name, lo, K)
+        if self.neumann is not None and J.handle == self.neumann.target:
+            self.neumann.capture(v, shift_a, self.mass)     # the rank's own share, first
         if shift_a != 0.0:
             v.axpy(shift_a, pattern.values_of(self.mass.mat))
         pattern.end(J, v)

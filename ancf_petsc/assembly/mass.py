@@ -53,6 +53,19 @@ class MassMatrix:
             self._mat = A
         return self._mat
 
+    def local_values(self):
+        """The value arrays (:class:`~.pattern.AIJValues`) of this rank's own elements' mass
+        matrix on the model's pattern, not sent to the owners of ghost-node rows: the mass
+        part of the rank's Neumann matrix (:mod:`.neumann`). Not collective."""
+        from .pattern import AIJValues
+
+        pattern = self.dofmap.pattern
+        v = AIJValues(pattern.dj.size, pattern.oj.size, pattern.rj.size)
+        for name, mbar in self.mbar.items():
+            for lo in range(0, len(mbar), self.CHUNK):
+                pattern.add(v, name, lo, expand_mbar(mbar[lo: lo + self.CHUNK], self.vdim))
+        return v
+
     @property
     def values(self) -> np.ndarray:
         """The COO value array of M (same layout as the tangent), newly expanded."""

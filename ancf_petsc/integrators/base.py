@@ -27,7 +27,8 @@ from dataclasses import asdict, dataclass, field
 from .checkpointing import model_counters, restore_model_counters
 from .collectives import Collectives
 from .settings import method_settings
-from .solvers import run_options, scoped_options, solver_switch
+from .solvers import (release_substructured, run_options, scoped_options, solver_switch,
+                      substructuring)
 
 
 class IntegrationError(RuntimeError):
@@ -140,9 +141,13 @@ class Integrator(ABC):
             raise
         finally:
             switch = solver_switch(self.newton_ksp)
+            dd = substructuring(self.newton_ksp)
+            release_substructured(self.newton_ksp)  # the ranks' factors, the Neumann captures
             self.newton_ksp = None                 # not kept alive (with its factor) after the run
             if switch is not None:                 # the result says which solves were LU
                 self.parameters["factorization_switch"] = switch
+            if dd is not None:                     # ... and how the LDLᵀ was distributed
+                self.parameters["substructuring"] = dd
             if observe.h_max > 0.0:
                 stats.step_size_min, stats.step_size_max = observe.h_min, observe.h_max
             stats.force_evaluations = self.model.residual_calls

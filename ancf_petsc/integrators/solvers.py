@@ -42,6 +42,7 @@ from petsc4py import PETSc
 __all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "EW_VERSION", "run_options",
            "DirectSolver",
            "NearlySymmetric", "NewtonTest", "scoped_options", "solver_switch",
+           "substructured_ldlt", "substructuring", "release_substructured",
            "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
            "solver_type_for"]
 
@@ -196,20 +197,31 @@ class NearlySymmetric:
     of the run; rank 0 prints it (:attr:`switched`: the reason and the iterations).
 
     ``A``, ``P``: the KSP's operators (the tangent, as both), set here so that the factor is
-    created now, with SYM = 1."""
+    created now, with SYM = 1. ``substructured``: a :class:`~.substructuring.Substructured`
+    context (more than one rank, a short interface: :func:`substructured_ldlt`) whose
+    one-factorization-per-rank LDLᵀ is the preconditioner instead of MUMPS's distributed one;
+    the same switch to LU applies to it."""
 
-    def __init__(self, ksp: PETSc.KSP, A: PETSc.Mat, P: PETSc.Mat | None = None):
+    def __init__(self, ksp: PETSc.KSP, A: PETSc.Mat, P: PETSc.Mat | None = None,
+                 substructured=None):
         self.switched = None                     # the reason and iterations of a switch
         self.solves = 0                          # linear solves so far
         self.switched_at = None                  # the solve (1, 2, ...) that switched
+        self.substructured = substructured
+        self.substructured_at_start = None if substructured is None else {
+            "interface": substructured.n_interface, "ranks": ksp.getComm().getSize()}
         ksp.setType(PETSc.KSP.Type.FGMRES)
         ksp.setGMRESRestart(SKEW_MAX_IT)
         ksp.setTolerances(rtol=SKEW_RTOL, max_it=SKEW_MAX_IT)
         ksp.setOperators(A, A if P is None else P)
         pc = ksp.getPC()
-        pc.setType(PETSc.PC.Type.CHOLESKY)
-        pc.setFactorSolverType("mumps")
-        factor_without_pivoting(pc)
+        if substructured is not None:
+            pc.setType(PETSc.PC.Type.PYTHON)
+            pc.setPythonContext(substructured)
+        else:
+            pc.setType(PETSc.PC.Type.CHOLESKY)
+            pc.setFactorSolverType("mumps")
+            factor_without_pivoting(pc)
         ksp.setPostSolve(self._post)
         ksp.setAttr(_NEARLY_SYMMETRIC, self)
 
@@ -220,10 +232,15 @@ class NearlySymmetric:
             return
         its = ksp.getIterationNumber()
         pc = ksp.getPC()
-        failed = mumps_failure(pc)                # the LDLᵀ itself failed (a zero pivot)
-        why = (f"the LDLᵀ without pivoting failed: {describe_mumps(failed)}" if failed else
+        dd = self.substructured
+        failed = dd.failure if dd is not None else mumps_failure(pc)   # the LDLᵀ failed
+        what = "a rank's LDLᵀ (substructured)" if dd is not None else "the LDLᵀ"
+        why = (f"{what} without pivoting failed: {describe_mumps(failed)}" if failed else
                f"GMRES with it did not converge in {its} iterations: the tangent is far from "
                "symmetric")
+        if dd is not None:
+            dd.destroy()                          # no more Neumann captures
+            self.substructured = None
         pc.setType(PETSc.PC.Type.LU)
         pc.setFactorSolverType("mumps")
         pc.setUp()
@@ -248,6 +265,39 @@ def solver_switch(ksp: PETSc.KSP | None) -> dict | None:
         return None
     return {"from": "cholesky+gmres", "to": "lu", "reason": ns.switched[0],
             "gmres_iterations": ns.switched[1], "linear_solve": ns.switched_at}
+
+
+def substructured_ldlt(model, J: PETSc.Mat, prefix: str):
+    """The :class:`~.substructuring.Substructured` LDLᵀ for the Newton solves of ``model``
+    on ``J`` (a matrix of ``model.create_mat()``) when it applies: more than one rank, an
+    interface of at most :data:`~.substructuring.INTERFACE_MAX` coordinates, and
+    ``-<prefix>substructure`` not false; else None. Collective."""
+    from .substructuring import INTERFACE_MAX, Substructured, interface
+
+    wanted = PETSc.Options().getBool(prefix + "substructure", True)   # read (used) always
+    if not wanted or model is None or model.comm.getSize() == 1:
+        return None
+    gamma = interface(model.dofmap)
+    if gamma[2].size > INTERFACE_MAX:
+        return None
+    return Substructured(model, J, prefix, gamma)
+
+
+def substructuring(ksp: PETSc.KSP | None) -> dict | None:
+    """The interface of a :class:`NearlySymmetric` solve's substructured LDLᵀ
+    (``{"interface": coordinates, "ranks": n}``), None if it has none: recorded as
+    ``substructuring`` in the integrator's parameters."""
+    ns = ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
+    return getattr(ns, "substructured_at_start", None)
+
+
+def release_substructured(ksp: PETSc.KSP | None):
+    """Free the substructured LDLᵀ of a :class:`NearlySymmetric` solve on ``ksp`` (its ranks'
+    factors; the model stops filling its Neumann matrix): at the end of a run."""
+    ns = ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
+    if ns is not None and ns.substructured is not None:
+        ns.substructured.destroy()
+        ns.substructured = None
 
 
 def factor_without_pivoting(pc: PETSc.PC):
@@ -362,7 +412,8 @@ def configure_iterative(ksp: PETSc.KSP, near_null=None):
 
 def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
                    mat: PETSc.Mat | None = None, symmetric: bool = False,
-                   inexact: bool = False, nearly_symmetric: bool = False) -> str:
+                   inexact: bool = False, nearly_symmetric: bool = False,
+                   model=None) -> str:
     """Newton with line search, the scene's tolerances (:class:`NewtonTest`), and the linear
     solver of :func:`linear_solver_kind`: a direct solve sized to the system (LDLᵀ when
     ``symmetric``, :func:`configure_direct`; when ``nearly_symmetric`` — a tangent with a
@@ -370,7 +421,9 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
     upper triangle, :class:`NearlySymmetric`, unless the options name a KSP or PC), or
     GMRES + GAMG with ``near_null`` (a ``PETSc.NullSpace``, set on the Jacobian matrix
     ``mat``, default the SNES's: call after ``snes.setJacobian``), its tolerances by
-    Eisenstat–Walker (:data:`EW_VERSION`) when ``inexact``. Returns the kind chosen."""
+    Eisenstat–Walker (:data:`EW_VERSION`) when ``inexact``. With ``model`` (whose
+    ``create_mat`` made the Jacobian matrix) the nearly symmetric solve is substructured
+    where :func:`substructured_ldlt` applies. Returns the kind chosen."""
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.setTolerances(rtol=settings.newton_rtol, atol=settings.newton_atol,
                        stol=settings.newton_stol, max_it=settings.newton_max_it)
@@ -391,7 +444,8 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
           and solver_type_for(snes.getComm(), n_global) == "mumps"):
         A, P, _ = snes.getJacobian()
         P = mat if mat is not None else P
-        NearlySymmetric(snes.getKSP(), A if A is not None else P, P)   # kept alive by its hook
+        dd = substructured_ldlt(model, P, prefix)
+        NearlySymmetric(snes.getKSP(), A if A is not None else P, P, dd)   # kept by its hook
     else:
         configure_direct(snes.getKSP(), n_global, symmetric=symmetric)
     return kind
@@ -402,7 +456,7 @@ def factorization(ksp: PETSc.KSP) -> str | None:
     ``"cholesky+gmres"`` for :class:`NearlySymmetric`, None for an iterative one: recorded
     in the integrator's parameters."""
     pc = ksp.getPC().getType()
-    if pc == "cholesky" and ksp.getType() in ("gmres", "fgmres"):
+    if pc in ("cholesky", "python") and ksp.getType() in ("gmres", "fgmres"):
         return "cholesky+gmres"
     return pc if pc in ("lu", "cholesky") else None
 

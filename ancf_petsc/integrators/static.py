@@ -60,7 +60,8 @@ class StaticSolver(Integrator):
         snes.setJacobian(jacobian, J, J)
         self.linear_solver = configure_snes(snes, s, n_global, near_null,
                                             symmetric=eqs is None and m.symmetric_tangent,
-                                            inexact=True, nearly_symmetric=eqs is None)
+                                            inexact=True, nearly_symmetric=eqs is None,
+                                            model=m if eqs is None else None)
         self.ksp_iterations = 0                  # Krylov iterations of the run (1 per direct solve)
         self.parameters["linear_solver"] = self.linear_solver
         # full Newton steps: the load stepping (halved on a failure) is the globalization;

@@ -311,7 +311,8 @@ class TSAlpha(Integrator):
         snes = ts.getSNES()
         self.linear_solver = configure_snes(snes, s, n_global, near_null, J,
                                             symmetric=self.model.symmetric_tangent,
-                                            nearly_symmetric=not self.model.constraints)
+                                            nearly_symmetric=not self.model.constraints,
+                                            model=None if self.model.constraints else self.model)
         petsc_adapt = s.tol is not None and s.error_norm == "petsc"
         internal = {"ts_alpha_radius": s.rho_infinity,
                     "ts_adapt_type": "basic" if petsc_adapt else "none"}
