@@ -2,7 +2,8 @@
 """A direct solve by substructuring (non-overlapping Schur complement) against MUMPS on the
 whole matrix, on the tangent of the pressurized tire (examples/tire_large.toml), under
 ``mpirun -n N`` (N ≥ 2): what one rank factoring only its own elements would gain
-(docs/notes.md, *the 2-rank solve*).
+(docs/notes.md, *the 2-rank solve*; built since as the Newton solves' substructured LDLᵀ,
+``ancf_petsc/integrators/substructuring.py``).
 
 Rank r assembles the matrix A_r of its own elements alone over its local free coordinates
 (owned and ghost; not summed with the other ranks: a "Neumann" matrix) from the model's COO

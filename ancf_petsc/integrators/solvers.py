@@ -270,7 +270,8 @@ def solver_switch(ksp: PETSc.KSP | None) -> dict | None:
 def substructured_ldlt(model, J: PETSc.Mat, prefix: str):
     """The :class:`~.substructuring.Substructured` LDLᵀ for the Newton solves of ``model``
     on ``J`` (a matrix of ``model.create_mat()``) when it applies: more than one rank, an
-    interface of at most :data:`~.substructuring.INTERFACE_MAX` coordinates, and
+    interface of at most :data:`~.substructuring.INTERFACE_MAX` coordinates that every rank
+    touches (a rank without elements, or sharing none, is left to MUMPS), and
     ``-<prefix>substructure`` not false; else None. Collective."""
     from .substructuring import INTERFACE_MAX, Substructured, interface
 
@@ -278,7 +279,9 @@ def substructured_ldlt(model, J: PETSc.Mat, prefix: str):
     if not wanted or model is None or model.comm.getSize() == 1:
         return None
     gamma = interface(model.dofmap)
-    if gamma[2].size > INTERFACE_MAX:
+    from mpi4py import MPI
+    lonely = model.comm.tompi4py().allreduce(gamma[0].size == 0, op=MPI.LOR)   # a rank off it
+    if gamma[2].size > INTERFACE_MAX or lonely:
         return None
     return Substructured(model, J, prefix, gamma)
 
