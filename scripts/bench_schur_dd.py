@@ -42,13 +42,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 VP = ctypes.c_void_p
 
 
-def libpetsc() -> ctypes.CDLL:
-    """The libpetsc that petsc4py loaded (its path from /proc/self/maps)."""
-    with open("/proc/self/maps") as f:
-        path = next(line.split()[-1] for line in f if "libpetsc.so" in line)
-    return ctypes.CDLL(path)
-
-
 def interface_nodes(conns, el_ranks, n_nodes) -> np.ndarray:
     """Nodes touched by elements of more than one rank (whole-mesh arrays)."""
     lo = np.full(n_nodes, np.iinfo(np.int64).max)
@@ -87,6 +80,7 @@ def main() -> int:
     from petsc4py import PETSc
     import scipy.linalg as sl
 
+    from ancf_petsc.integrators.substructuring import libpetsc
     from ancf_petsc.scene import load_scene
     from ancf_petsc.scene.builder import build_model
 

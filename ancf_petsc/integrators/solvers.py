@@ -456,10 +456,15 @@ def configure_snes(snes: PETSc.SNES, settings, n_global: int, near_null=None,
 
 def factorization(ksp: PETSc.KSP) -> str | None:
     """``"lu"`` or ``"cholesky"`` (the PC type of a direct solve, after ``setFromOptions``),
-    ``"cholesky+gmres"`` for :class:`NearlySymmetric`, None for an iterative one: recorded
+    ``"cholesky+gmres"`` for :class:`NearlySymmetric` (substructured or not), None for an
+    iterative one: recorded
     in the integrator's parameters."""
     pc = ksp.getPC().getType()
-    if pc in ("cholesky", "python") and ksp.getType() in ("gmres", "fgmres"):
+    if pc == "python":                          # the substructured LDLᵀ, or a user's PC
+        from .substructuring import Substructured
+        pc = ("cholesky" if isinstance(ksp.getPC().getPythonContext(), Substructured)
+              else None)
+    if pc == "cholesky" and ksp.getType() in ("gmres", "fgmres"):
         return "cholesky+gmres"
     return pc if pc in ("lu", "cholesky") else None
 

@@ -34,7 +34,7 @@ from petsc4py import PETSc
 
 from ..assembly.neumann import NeumannMatrix
 
-__all__ = ["INTERFACE_MAX", "interface", "Substructured"]
+__all__ = ["INTERFACE_MAX", "interface", "libpetsc", "Substructured"]
 
 INTERFACE_MAX = 1500
 """Largest interface (coordinates, all ranks together) for a substructured solve: the
@@ -51,7 +51,7 @@ _VP = ctypes.c_void_p
 _lib = None
 
 
-def _libpetsc() -> ctypes.CDLL:
+def libpetsc() -> ctypes.CDLL:
     """The libpetsc that petsc4py loaded (its path from /proc/self/maps)."""
     global _lib
     if _lib is None:
@@ -125,7 +125,7 @@ class Substructured:
         self.F = pc.getFactorMatrix()
         self.F.setMumpsIcntl(7, MUMPS_OPTIONS["mat_mumps_icntl_7"])
         self._schur_is = PETSc.IS().createGeneral(self.gamma, comm=PETSc.COMM_SELF)
-        _check(_libpetsc().MatFactorSetSchurIS(_VP(self.F.handle), _VP(self._schur_is.handle)),
+        _check(libpetsc().MatFactorSetSchurIS(_VP(self.F.handle), _VP(self._schur_is.handle)),
                "MatFactorSetSchurIS")
         self.ksp.setFromOptions()
         self.lu = None
@@ -173,7 +173,7 @@ class Substructured:
 
     def _schur(self) -> np.ndarray:
         """S_r from MUMPS (its lower triangle holds it, SYM = 1), symmetric."""
-        lib, k = _libpetsc(), self.gamma.size
+        lib, k = libpetsc(), self.gamma.size
         S_h, status = _VP(), ctypes.c_int()
         _check(lib.MatFactorGetSchurComplement(_VP(self.F.handle), ctypes.byref(S_h),
                                                ctypes.byref(status)), "GetSchurComplement")
