@@ -128,10 +128,6 @@ class NeumannMatrix:
         self._mass = None
         self.captures = 0
 
-    @property
-    def nnz(self) -> int:
-        return int(self.values.size)
-
     def capture(self, v, shift_a: float = 0.0, mass=None):
         """A_r ← the rank's element contributions in the value arrays ``v``
         (:class:`~.pattern.AIJValues`, before ``pattern.end``) + shift_a · M_r, M_r the

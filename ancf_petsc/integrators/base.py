@@ -28,7 +28,7 @@ from .checkpointing import model_counters, restore_model_counters
 from .collectives import Collectives
 from .settings import method_settings
 from .solvers import (release_substructured, run_options, scoped_options, solver_switch,
-                      substructuring)
+                      substructured_interface)
 
 
 class IntegrationError(RuntimeError):
@@ -141,7 +141,7 @@ class Integrator(ABC):
             raise
         finally:
             switch = solver_switch(self.newton_ksp)
-            dd = substructuring(self.newton_ksp)
+            dd = substructured_interface(self.newton_ksp)
             release_substructured(self.newton_ksp)  # the ranks' factors, the Neumann captures
             self.newton_ksp = None                 # not kept alive (with its factor) after the run
             if switch is not None:                 # the result says which solves were LU

@@ -42,7 +42,7 @@ from petsc4py import PETSc
 __all__ = ["SMALL_DIRECT", "ITERATIVE_ABOVE", "GAMG_OPTIONS", "EW_VERSION", "run_options",
            "DirectSolver",
            "NearlySymmetric", "NewtonTest", "scoped_options", "solver_switch",
-           "substructured_ldlt", "substructuring", "release_substructured",
+           "substructured_ldlt", "substructured_interface", "release_substructured",
            "configure_snes", "configure_direct", "configure_iterative", "linear_solver_kind",
            "solver_type_for"]
 
@@ -256,11 +256,16 @@ class NearlySymmetric:
 _NEARLY_SYMMETRIC = "ancf_nearly_symmetric"
 
 
+def _nearly_symmetric(ksp: PETSc.KSP | None):
+    """The :class:`NearlySymmetric` set up on ``ksp``, or None."""
+    return ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
+
+
 def solver_switch(ksp: PETSc.KSP | None) -> dict | None:
     """What a :class:`NearlySymmetric` solve on ``ksp`` switched to LU for (None if it did
     not, or ``ksp`` is not one): recorded as ``factorization_switch`` in the integrator's
     parameters, so that the result file says which factorization its solves used."""
-    ns = ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
+    ns = _nearly_symmetric(ksp)
     if ns is None or ns.switched is None:
         return None
     return {"from": "cholesky+gmres", "to": "lu", "reason": ns.switched[0],
@@ -279,25 +284,22 @@ def substructured_ldlt(model, J: PETSc.Mat, prefix: str):
     if not wanted or model is None or model.comm.getSize() == 1:
         return None
     gamma = interface(model.dofmap)
-    from mpi4py import MPI
-    lonely = model.comm.tompi4py().allreduce(gamma[0].size == 0, op=MPI.LOR)   # a rank off it
-    if gamma[2].size > INTERFACE_MAX or lonely:
+    if gamma[2].size > INTERFACE_MAX or _any(model.comm, gamma[0].size == 0):   # a rank off it
         return None
     return Substructured(model, J, prefix, gamma)
 
 
-def substructuring(ksp: PETSc.KSP | None) -> dict | None:
+def substructured_interface(ksp: PETSc.KSP | None) -> dict | None:
     """The interface of a :class:`NearlySymmetric` solve's substructured LDLᵀ
     (``{"interface": coordinates, "ranks": n}``), None if it has none: recorded as
     ``substructuring`` in the integrator's parameters."""
-    ns = ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
-    return getattr(ns, "substructured_at_start", None)
+    return getattr(_nearly_symmetric(ksp), "substructured_at_start", None)
 
 
 def release_substructured(ksp: PETSc.KSP | None):
     """Free the substructured LDLᵀ of a :class:`NearlySymmetric` solve on ``ksp`` (its ranks'
     factors; the model stops filling its Neumann matrix): at the end of a run."""
-    ns = ksp.getAttr(_NEARLY_SYMMETRIC) if ksp is not None else None
+    ns = _nearly_symmetric(ksp)
     if ns is not None and ns.substructured is not None:
         ns.substructured.destroy()
         ns.substructured = None

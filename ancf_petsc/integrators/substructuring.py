@@ -63,7 +63,7 @@ def libpetsc() -> ctypes.CDLL:
 
 def _check(code: int, what: str):
     if code != 0:
-        raise PETSc.Error(code)
+        raise RuntimeError(f"substructuring: {what} failed (PETSc error {code})")
 
 
 def interface(dofmap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -176,14 +176,14 @@ class Substructured:
         lib, k = libpetsc(), self.gamma.size
         S_h, status = _VP(), ctypes.c_int()
         _check(lib.MatFactorGetSchurComplement(_VP(self.F.handle), ctypes.byref(S_h),
-                                               ctypes.byref(status)), "GetSchurComplement")
+                                               ctypes.byref(status)), "MatFactorGetSchurComplement")
         ptr = ctypes.POINTER(ctypes.c_double)()
         lib.MatDenseGetArrayRead(S_h, ctypes.byref(ptr))
         S_r = np.ctypeslib.as_array(ptr, shape=(k * k,)).reshape(k, k, order="F")
         S_r = np.tril(S_r) + np.tril(S_r, -1).T
         lib.MatDenseRestoreArrayRead(S_h, ctypes.byref(ptr))
         _check(lib.MatFactorRestoreSchurComplement(_VP(self.F.handle), ctypes.byref(S_h),
-                                                   status), "RestoreSchurComplement")
+                                                   status), "MatFactorRestoreSchurComplement")
         return S_r
 
     def apply(self, pc, x, y):

@@ -163,9 +163,8 @@ def test_the_default_applies_on_more_than_one_rank_and_can_be_turned_off():
 
 
 def test_one_rank_never_substructures():
-    if SIZE > 1:
-        pytest.skip("serial property")
-    m = tire(*TIRE)
+    """A model on one rank (each rank's own, on COMM_SELF, under mpirun)."""
+    m = build_model(load_scene(example("tire_large.toml"), TIRE), PETSc.COMM_SELF)
     assert solvers.substructured_ldlt(m, m.create_mat(), "t_one_") is None
 
 
